@@ -1,0 +1,1 @@
+"""The transmission model, one module per part of the paper."""

@@ -1,0 +1,107 @@
+"""Reproduction of Chaari et al. (2012), Figs. 5-10 and the numbers of Section 3.1."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gear_env import plots
+from gear_env.physics.dynamics import modal_analysis
+from gear_env.physics.loads import ConstantLoad, SawtoothLoad
+from gear_env.physics.motor import motor_torque, starting_torque
+from gear_env.physics.params import Transmission
+from gear_env.simulate import Response, Scenario, simulate_batch
+
+__all__ = ["PAPER", "amplitude_spectrum", "reproduce", "strongest_lines"]
+
+PAPER = {
+    "eigenfrequencies_Hz": [0, 696, 795, 1146, 1186, 1399, 1756, 5203],
+    "full_load_torque_Nm": 10.0,
+    "starting_torque_Nm": 27.0,
+    "breakdown_torque_Nm": 32.0,
+    "sawtooth_mean_speed_rpm": 1310.0,
+    "sawtooth_mean_mesh_frequency_Hz": 436.0,
+}
+"""Numbers as printed in the paper (Table 2, Section 3.1)."""
+
+
+def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided amplitude spectrum with a Hann window (a tone of amplitude A reads A)."""
+    w = np.hanning(x.size)
+    spec = np.abs(np.fft.rfft((x - x.mean()) * w)) * 2.0 / w.sum()
+    return np.fft.rfftfreq(x.size, 1.0 / fs), spec
+
+
+def strongest_lines(freq: np.ndarray, spec: np.ndarray, count: int, min_Hz: float = 50.0) -> np.ndarray:
+    """Frequencies of the ``count`` largest local maxima of a spectrum above ``min_Hz``."""
+    peak = (spec[1:-1] > spec[:-2]) & (spec[1:-1] >= spec[2:]) & (freq[1:-1] >= min_Hz)
+    idx = np.flatnonzero(peak) + 1
+    return freq[idx[np.argsort(spec[idx])[::-1][:count]]]
+
+
+def _sidebands(resp: Response, harmonic: int, load_Hz: float) -> dict[str, float]:
+    """Amplitude at fgm*h + k f_L (k = -3..3) relative to the largest of them."""
+    freq, spec = amplitude_spectrum(resp.channel("y1"), resp.scenario.sample_rate_Hz)
+    centre = harmonic * resp.mean_mesh_frequency_Hz
+    df = freq[1]
+    out = {}
+    for k in range(-3, 4):
+        i = int(round((centre + k * load_Hz) / df))
+        out[str(k)] = float(spec[max(i - 1, 0): i + 2].max())
+    top = max(out.values())
+    return {k: v / top for k, v in out.items()}
+
+
+def reproduce(out_dir: Path, quick: bool = False) -> dict:
+    """Run the paper's two cases, write the figures and ``summary.json``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tr = Transmission()
+    motor = tr.motor
+    duration = 0.25 if quick else 1.0
+    sawtooth = Scenario(transmission=tr, load=SawtoothLoad(), duration_s=duration)
+    constant = Scenario(transmission=tr, load=ConstantLoad(20.5), duration_s=duration)
+    resp_const, resp_saw = simulate_batch([constant, sawtooth])
+
+    speeds = np.linspace(0.0, motor.synchronous_speed_rpm, 30001)
+    torque = motor_torque(motor, speeds)
+    modes = modal_analysis(tr.gearbox)
+    modes_no_mesh = modal_analysis(tr.gearbox, 0.0)
+    freq, spec = amplitude_spectrum(resp_const.channel("y1"), constant.sample_rate_Hz)
+    lines = strongest_lines(freq, spec, 6)
+    fgm_const = resp_const.mean_mesh_frequency_Hz
+    summary = {
+        "quick": quick,
+        "duration_s": duration,
+        "internal_rate_Hz": resp_saw.internal_rate_Hz,
+        "motor.full_load_torque_Nm": float(motor_torque(motor, 1420.0)),
+        "motor.starting_torque_Nm": starting_torque(motor),
+        "motor.breakdown_torque_Nm": float(torque.max()),
+        "motor.breakdown_speed_rpm": float(speeds[torque.argmax()]),
+        "sawtooth.mean_speed_rpm": float(resp_saw.speed_rpm.mean()),
+        "sawtooth.min_speed_rpm": float(resp_saw.speed_rpm.min()),
+        "sawtooth.max_speed_rpm": float(resp_saw.speed_rpm.max()),
+        "sawtooth.mean_mesh_frequency_Hz": resp_saw.mean_mesh_frequency_Hz,
+        "sawtooth.sidebands_around_3fgm": _sidebands(resp_saw, 3, sawtooth.load.frequency_Hz),
+        "constant.speed_rpm": float(resp_const.speed_rpm.mean()),
+        "constant.mesh_frequency_Hz": fgm_const,
+        "constant.strongest_lines_Hz": lines.tolist(),
+        "constant.strongest_lines_in_mesh_orders": (lines / fgm_const).round(3).tolist(),
+        "eigenfrequencies_Hz": modes.frequencies_Hz.tolist(),
+        "eigenfrequencies_without_mesh_Hz": modes_no_mesh.frequencies_Hz.tolist(),
+        "damping_ratios": [None if np.isnan(z) else float(z) for z in modes.damping_ratios],
+        "rms_acceleration_m_s2": {
+            "constant": dict(zip(("x1", "y1", "x2", "y2"), np.sqrt((resp_const.acceleration**2).mean(1)).tolist())),
+            "sawtooth": dict(zip(("x1", "y1", "x2", "y2"), np.sqrt((resp_saw.acceleration**2).mean(1)).tolist())),
+        },
+        "paper.eigenfrequencies_Hz": PAPER["eigenfrequencies_Hz"],
+        "paper": PAPER,
+    }
+    plots.motor_characteristic(speeds, torque, motor, out_dir / "fig05_motor_characteristic.png")
+    plots.load_and_speed(resp_saw, out_dir / "fig06_07_load_speed.png")
+    plots.mesh_stiffness(resp_saw, resp_const, out_dir / "fig08_mesh_stiffness.png")
+    for channel, name in (("y1", "fig09_pinion_bearing.png"), ("y2", "fig10_wheel_bearing.png")):
+        plots.bearing_acceleration(resp_const, resp_saw, channel, out_dir / name)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
