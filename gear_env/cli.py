@@ -37,12 +37,12 @@ def main(argv: list[str] | None = None) -> int:
         epilog="example: gear-env reproduce --out results/reproduce --quick",
     )
     rep.add_argument("--out", default="results/reproduce", help="output folder (default: %(default)s)")
-    rep.add_argument("--quick", action="store_true", help="0.25 s signals instead of 1 s")
+    rep.add_argument("--quick", action="store_true", help="0.2 s signals (3 load periods) instead of 1 s (15)")
     rep.set_defaults(func=_reproduce)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as err:  # bad input: one clear line, no traceback
+    except (ValueError, OSError) as err:  # bad input or path: one clear line, no traceback
         print(f"gear-env: error: {err}", file=sys.stderr)
         return 2
 

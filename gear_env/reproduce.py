@@ -12,7 +12,7 @@ from gear_env.physics.dynamics import modal_analysis
 from gear_env.physics.loads import ConstantLoad, SawtoothLoad
 from gear_env.physics.motor import motor_torque, starting_torque
 from gear_env.physics.params import Transmission
-from gear_env.simulate import Response, Scenario, simulate_batch
+from gear_env.simulate import CHANNELS, Response, Scenario, simulate_batch
 
 __all__ = ["PAPER", "amplitude_spectrum", "reproduce", "strongest_lines"]
 
@@ -59,7 +59,8 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     tr = Transmission()
     motor = tr.motor
-    duration = 0.25 if quick else 1.0
+    # Whole load periods (15 Hz), so that means over the signal are cycle means.
+    duration = 0.2 if quick else 1.0
     sawtooth = Scenario(transmission=tr, load=SawtoothLoad(), duration_s=duration)
     constant = Scenario(transmission=tr, load=ConstantLoad(20.5), duration_s=duration)
     resp_const, resp_saw = simulate_batch([constant, sawtooth])
@@ -92,8 +93,8 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
         "eigenfrequencies_without_mesh_Hz": modes_no_mesh.frequencies_Hz.tolist(),
         "damping_ratios": [None if np.isnan(z) else float(z) for z in modes.damping_ratios],
         "rms_acceleration_m_s2": {
-            "constant": dict(zip(("x1", "y1", "x2", "y2"), np.sqrt((resp_const.acceleration**2).mean(1)).tolist())),
-            "sawtooth": dict(zip(("x1", "y1", "x2", "y2"), np.sqrt((resp_saw.acceleration**2).mean(1)).tolist())),
+            name: dict(zip(CHANNELS, np.sqrt((r.acceleration**2).mean(1)).tolist(), strict=True))
+            for name, r in (("constant", resp_const), ("sawtooth", resp_saw))
         },
         "paper.eigenfrequencies_Hz": PAPER["eigenfrequencies_Hz"],
         "paper": PAPER,

@@ -44,7 +44,7 @@ def motor_torque(motor: Motor, speed_rpm: np.ndarray | float) -> np.ndarray:
     n = np.asarray(speed_rpm, dtype=float)
     ns = motor.synchronous_speed_rpm
     if not np.all(np.isfinite(n)) or np.any(n < 0) or np.any(n > ns):
-        bad = n[~(np.isfinite(n) & (n >= 0) & (n <= ns))].flat[0]
+        bad = float(n[~(np.isfinite(n) & (n >= 0) & (n <= ns))].flat[0])
         raise ValueError(f"speed_rpm = {bad!r} is outside the motor's range [0, {ns:g}] rpm")
     s = (ns - n) / ns
     safe = np.where(s > 0, s, 1.0)
@@ -124,12 +124,14 @@ def _stable_slip(torque: np.ndarray, tb: float, sb: float, a: float, b: float) -
                 hi = s
             dg = -2.0 * d * (a - b * s * s * s) - 3.0 * b * s * s * d * d - r
             s_new = s - g / dg
-            if not (lo < s_new < hi):
+            newton = lo < s_new < hi
+            if not newton:
                 s_new = 0.5 * (lo + hi)
-            # Quadratic convergence: a step of 1e-12 leaves an error far below roundoff.
-            if abs(s_new - s) <= 1e-12 or hi - lo <= 1e-15:
-                s = s_new
-                break
+            # Quadratic convergence: a Newton step of 1e-12 leaves an error far
+            # below roundoff. A bisection step says nothing about the error.
+            done = (newton and abs(s_new - s) <= 1e-12) or hi - lo <= 1e-15
             s = s_new
+            if done:
+                break
         out[i] = s
     return out

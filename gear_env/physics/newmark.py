@@ -49,7 +49,8 @@ def newmark_frequency_error(omega_dt: float, beta: float, gamma: float) -> float
     amp[1] += gamma * a_new
     amp[2] = a_new
     eig = np.linalg.eigvals(amp)
-    angle = np.abs(np.angle(eig)).max()
+    # The oscillating pair; the third eigenvalue is a real, spurious root.
+    angle = abs(np.angle(eig[np.argmax(np.abs(eig.imag))]))
     return float(angle / omega_dt - 1.0)
 
 

@@ -1,0 +1,178 @@
+"""Speed of the gearbox simulator: Newmark kernel, batch, naive baseline and end-to-end.
+
+Measures, in one run:
+1. the compiled Newmark kernel on one system (steps/s, ns/step), rectangular-wave Kg;
+2. the same kernel on a batch of systems (system-steps/s over all numba threads);
+3. a naive Python/numpy Newmark loop in physical coordinates with numpy.linalg.solve per
+   step (steps/s and the kernel's speed-up), checking that both give the same bearing
+   accelerations to 1e-9 relative;
+4. end to end, ``simulate(Scenario(duration_s=1.0))`` with the default sawtooth load.
+
+Run:  python benchmarks/simulator.py [--quick] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numba
+import numpy as np
+
+from gear_env.physics.dynamics import (
+    BEARING_DOFS,
+    ModalForm,
+    damping_matrix,
+    mass_matrix,
+    mean_stiffness_matrix,
+    mesh_vector,
+    torque_direction,
+)
+from gear_env.physics.newmark import newmark_batch
+from gear_env.physics.params import Gearbox
+from gear_env.simulate import Scenario, simulate
+
+BETA, GAMMA, TORQUE = 0.25, 0.5, 20.0
+TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0}
+
+
+def cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def rect_kg(n: int, period: int = 2300, high: float = 0.6, offset: int = 0) -> np.ndarray:
+    """Kg alternating 2.5e8 (first ``high`` of each period) and 1.25e8 [N/m]."""
+    phase = (np.arange(n) + offset) % period
+    return np.where(phase < high * period, 2.5e8, 1.25e8)
+
+
+def modal_start(modal: ModalForm, kg0: float) -> np.ndarray:
+    """(3, 8) modal state: static deflection under Kg = 2e8, zero velocity, consistent acceleration."""
+    eta = modal.static_deflection(2e8, TORQUE)
+    state = np.zeros((3, eta.size))
+    state[0] = eta
+    state[2] = modal.g * TORQUE - modal.lam * eta - kg0 * modal.u * (modal.u @ eta)
+    return state
+
+
+def run_kernel(modal: ModalForm, dt: float, kg: np.ndarray, state0: np.ndarray, reps: int = 1):
+    """Advance B = kg.shape[0] copies of ``modal`` from ``state0`` by kg.shape[1] steps, ``reps`` times.
+
+    Returns (best seconds, out); the output buffer is reused, so later repetitions skip page faults.
+    """
+    b, n = kg.shape
+    rep = lambda x: np.repeat(np.asarray(x)[None], b, axis=0)  # noqa: E731
+    tm = np.full((b, n), TORQUE)
+    out = np.empty((b, n, 4))
+    best = np.inf
+    for _ in range(reps):
+        state = rep(state0)
+        args = (rep(modal.lam), rep(modal.c), rep(modal.u), rep(modal.g), np.full(b, modal.mesh_damping),
+                rep(modal.bearing_rows), BETA, GAMMA, dt, kg, tm, state, out)
+        t0 = time.perf_counter()
+        newmark_batch(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def naive(gb: Gearbox, modal: ModalForm, dt: float, kg: np.ndarray) -> tuple[float, np.ndarray]:
+    """Plain-Python Newmark in physical coordinates, one linear solve per step."""
+    m, c, kbar, v = mass_matrix(gb), damping_matrix(gb), mean_stiffness_matrix(gb), mesh_vector(gb)
+    vv, force = np.outer(v, v), torque_direction(gb) * TORQUE
+    q = modal.shapes @ modal.static_deflection(2e8, TORQUE)
+    qd = np.zeros(8)
+    a = np.linalg.solve(m, force - (kbar + kg[0] * vv) @ q)
+    out = np.empty((kg.size, 4))
+    t0 = time.perf_counter()
+    for step in range(kg.size):
+        k = kbar + kg[step] * vv
+        qs = q + dt * qd + (0.5 - BETA) * dt * dt * a
+        vs = qd + (1.0 - GAMMA) * dt * a
+        a = np.linalg.solve(m + GAMMA * dt * c + BETA * dt * dt * k, force - c @ vs - k @ qs)
+        q = qs + BETA * dt * dt * a
+        qd = vs + GAMMA * dt * a
+        out[step] = a[list(BEARING_DOFS)]
+    return time.perf_counter() - t0, out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke test")
+    parser.add_argument("--json", metavar="PATH", help="also write the results as JSON")
+    opts = parser.parse_args()
+    n_single, n_batch, b_batch, n_naive, e2e_s = (
+        (500_000, 50_000, 64, 5_000, 0.25) if opts.quick else (4_000_000, 200_000, 256, 20_000, 1.0))
+
+    gb = Gearbox()
+    modal = ModalForm.from_gearbox(gb)
+    dt = 1.0 / (20000.0 * Scenario().steps_per_sample)
+    threads = numba.get_num_threads()
+    print(f"Machine: {cpu_name()}, {os.cpu_count()} CPUs, numba threads {threads}, dt = {dt:.4g} s\n")
+    res: dict = {"cpu": cpu_name(), "cpu_count": os.cpu_count(), "numba_threads": threads, "quick": opts.quick}
+
+    # 1. One system. Warm up (compile) on a tiny call first.
+    run_kernel(modal, dt, rect_kg(16)[None], modal_start(modal, 2.5e8))
+    kg = rect_kg(n_single)[None]
+    t = run_kernel(modal, dt, kg, modal_start(modal, kg[0, 0]), reps=3)[0]
+    res["single"] = {"steps": n_single, "seconds": t, "steps_per_s": n_single / t, "ns_per_step": 1e9 * t / n_single}
+
+    # 2. A batch (prange over systems); the Kg waves are shifted so systems differ.
+    kg = np.stack([rect_kg(n_batch, offset=37 * i) for i in range(b_batch)])
+    t = run_kernel(modal, dt, kg, modal_start(modal, 2.5e8), reps=3)[0]
+    res["batch"] = {"systems": b_batch, "steps": n_batch, "seconds": t, "system_steps_per_s": b_batch * n_batch / t}
+    del kg
+
+    # 3. Naive baseline, and the check that it computes the same thing.
+    kg = rect_kg(n_naive)
+    t_naive, ref = naive(gb, modal, dt, kg)
+    _, out = run_kernel(modal, dt, kg[None], modal_start(modal, kg[0]))
+    rel = float(np.abs(out[0] - ref).max() / np.abs(ref).max())
+    assert rel <= 1e-9, f"kernel and naive loop disagree: max relative difference {rel:.3g} > 1e-9"
+    res["naive"] = {"steps": n_naive, "seconds": t_naive, "steps_per_s": n_naive / t_naive, "max_rel_diff": rel,
+                    "speedup": res["single"]["steps_per_s"] / (n_naive / t_naive)}
+
+    # 4. End to end, default accuracy and sawtooth load (warm-up call compiles).
+    simulate(Scenario(duration_s=0.01))
+    scenario = Scenario(duration_s=e2e_s)
+    times = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        resp = simulate(scenario)
+        times.append(time.perf_counter() - t0)
+    t = min(times)
+    steps = resp.internal_rate_Hz * (e2e_s + scenario.solver.warmup_s)
+    res["end_to_end"] = {"duration_s": e2e_s, "seconds": t, "seconds_per_sim_s": t / e2e_s,
+                         "internal_rate_Hz": resp.internal_rate_Hz, "steps_per_s": steps / t}
+
+    s, b, nv, e = res["single"], res["batch"], res["naive"], res["end_to_end"]
+    rows = [
+        ("Kernel, 1 system", f"{s['steps_per_s'] / 1e6:.2f} M steps/s ({s['ns_per_step']:.1f} ns/step)",
+         ">= 10 M steps/s", s["steps_per_s"] >= TARGETS["single"]),
+        (f"Kernel, batch {b_batch} x {n_batch:,}", f"{b['system_steps_per_s'] / 1e6:.2f} M system-steps/s "
+         f"({threads} threads)", ">= 30 M system-steps/s", b["system_steps_per_s"] >= TARGETS["batch"]),
+        (f"Naive numpy loop, {n_naive:,} steps", f"{nv['steps_per_s'] / 1e3:.1f} k steps/s "
+         f"(max rel. diff {rel:.1e})", "", None),
+        ("Speed-up kernel / naive", f"{nv['speedup']:.0f}x", ">= 200x", nv["speedup"] >= TARGETS["speedup"]),
+        (f"simulate(), {e2e_s:g} s of output", f"{e['seconds_per_sim_s']:.3f} s per simulated s "
+         f"({e['internal_rate_Hz'] / 1e6:.2f} MHz internal, {e['steps_per_s'] / 1e6:.2f} M steps/s)", "", None),
+    ]
+    print("| Measurement | Result | Target | Met |\n|---|---|---|---|")
+    for name, value, target, ok in rows:
+        print(f"| {name} | {value} | {target} | {'' if ok is None else ('yes' if ok else 'NO')} |")
+    if opts.json:
+        with open(opts.json, "w") as f:
+            json.dump(res | {"targets": TARGETS}, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

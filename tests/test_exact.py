@@ -1,0 +1,74 @@
+"""The simulator against independent solutions of the same equations."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from gear_env import SawtoothLoad, Scenario, SolverSettings, simulate
+from gear_env.physics.dynamics import ModalForm, damping_matrix, mass_matrix, stiffness_matrix, torque_direction
+from gear_env.physics.exact import exact_velocities
+from gear_env.physics.mesh import MeshStiffness
+from gear_env.physics.params import Gearbox
+
+
+def test_exact_propagation_equals_solve_ivp_restarted_at_each_switch():
+    """Physical-coordinate ODE, tight tolerances, integrated between stiffness switches.
+
+    Constant mesh rate (phase linear in t) and a torque ramp (linear): 6 ms,
+    about 5 switches. solve_ivp at rtol 1e-11 is the reference.
+    """
+    g = Gearbox()
+    mf = ModalForm.from_gearbox(g)
+    mesh = MeshStiffness.from_gearbox(g)
+    m, c, e = mass_matrix(g), damping_matrix(g), torque_direction(g)
+    minv = np.linalg.inv(m)
+    rate, phase0 = 435.0, 0.37  # mesh cycles per second, phase at t = 0
+    torque = lambda t: 15.0 + 800.0 * t  # noqa: E731
+    t_nodes = np.linspace(0.0, 0.006, 601)
+    eta0 = mf.static_deflection(mesh.mean, torque(0.0))
+    v_exact = exact_velocities(mf, mesh, t_nodes, phase0 + rate * t_nodes, torque(t_nodes), eta0)
+
+    breaks = np.arange(0, 4) [:, None] + mesh.breaks[None, :-1]
+    t_switch = np.sort((breaks.ravel() - phase0) / rate)
+    t_switch = t_switch[(t_switch > 0) & (t_switch < t_nodes[-1])]
+    edges = np.concatenate([[0.0], t_switch, [t_nodes[-1]]])
+    y = np.concatenate([mf.shapes @ eta0, np.zeros(8)])
+    v_ref = np.empty((t_nodes.size, 4))
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        kg = mesh.sample(phase0 + rate * 0.5 * (a + b))
+        k = stiffness_matrix(g, kg)
+
+        def rhs(t, y, k=k):
+            return np.concatenate([y[8:], minv @ (e * torque(t) - c @ y[8:] - k @ y[:8])])
+
+        inside = (t_nodes >= a) & (t_nodes <= b)
+        sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-11, atol=1e-15, t_eval=t_nodes[inside])
+        v_ref[inside] = sol.y[8:][[0, 1, 4, 5]].T
+        y = sol.y[:, -1] if sol.t[-1] == b else solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-11,
+                                                           atol=1e-15).y[:, -1]
+    scale = np.abs(v_ref).max(axis=0)
+    err = np.abs(v_exact - v_ref).max(axis=0) / scale
+    assert err.max() < 1e-7, err
+
+
+def test_newmark_at_the_default_step_is_within_1_percent_of_exact():
+    """Sawtooth case, 0.1 s after 0.02 s of warm-up: measured 0.71 % relative RMS at the default step."""
+    runs = {}
+    for method in ("newmark", "exact"):
+        solver = SolverSettings(method=method, warmup_s=0.02)
+        runs[method] = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1, solver=solver)).acceleration
+    err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
+    assert np.all(err < 0.01), err
+    assert np.all(err > 1e-4), "a vanishing error would mean the two routes are not independent"
+
+
+def test_error_falls_at_second_order_with_the_tolerance():
+    errors = []
+    for tol in (4e-4, 1e-4):
+        runs = {}
+        for method in ("newmark", "exact"):
+            solver = SolverSettings(method=method, warmup_s=0.01, max_frequency_error=tol)
+            runs[method] = simulate(Scenario(duration_s=0.05, solver=solver)).channel("y1")
+        errors.append(np.linalg.norm(runs["newmark"] - runs["exact"]) / np.linalg.norm(runs["exact"]))
+    # The frequency error scales with dt^2, so 4x tighter is 2x finer and ~4x smaller error.
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.3)
