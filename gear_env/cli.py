@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 __all__ = ["main"]
@@ -20,6 +22,63 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(f"{'eigenfrequencies_Hz':40s} {[round(f) for f in summary['eigenfrequencies_Hz']]}")
     print(f"{'paper.eigenfrequencies_Hz':40s} {summary['paper.eigenfrequencies_Hz']}")
     print(f"figures and summary.json written to {args.out}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from gear_env.scenario import Scenario
+    from gear_env.simulate import simulate
+
+    path = Path(args.scenario)
+    scenario = Scenario.from_json(path.read_text())
+    r = simulate(scenario)
+    arrays = {
+        "time_s": r.time_s,
+        "load_Nm": r.load_Nm,
+        "motor_torque_Nm": r.motor_torque_Nm,
+        "speed_rpm": r.speed_rpm,
+        "mesh_phase": r.mesh_phase,
+        "mesh_stiffness_N_per_m": r.mesh_stiffness_N_per_m,
+        "acceleration": r.acceleration,
+        "channels": np.array(scenario.sensor.channels),
+        "tacho_times_s": r.tacho_times_s,
+        "internal_rate_Hz": np.float64(r.internal_rate_Hz),
+        "scenario_json": np.array(scenario.to_json(indent=None)),
+        "labels_json": np.array(json.dumps(scenario.labels)),
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # Write next to the target, then rename: a crash never leaves a half-written file.
+    with tempfile.NamedTemporaryFile(dir=out.parent, prefix=f".{out.name}.", delete=False) as tmp:
+        np.savez(tmp, **arrays)
+    os.replace(tmp.name, out)
+    print(f"{path} -> {out}: {r.acceleration.shape[1]} samples x {len(scenario.sensor.channels)} channels "
+          f"{scenario.sensor.channels}, mean mesh frequency {r.mean_mesh_frequency_Hz:.1f} Hz, "
+          f"labels {json.dumps(scenario.labels)}")
+    return 0
+
+
+def _sample(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from gear_env.sampler import ScenarioSampler
+
+    if args.n < 1:
+        raise ValueError(f"--n = {args.n} must be >= 1")
+    if args.seed < 0:
+        raise ValueError(f"--seed = {args.seed} must be >= 0")
+    sampler = ScenarioSampler()
+    if args.sampler:
+        sampler = ScenarioSampler.from_dict(json.loads(Path(args.sampler).read_text()))
+    rng = np.random.default_rng(args.seed)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    width = max(5, len(str(args.n - 1)))
+    for i in range(args.n):
+        (out / f"scenario_{i:0{width}d}.json").write_text(sampler.sample(rng).to_json() + "\n")
+    print(f"{args.n} scenarios (seed {args.seed}) written to {out}")
     return 0
 
 
@@ -39,6 +98,39 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--out", default="results/reproduce", help="output folder (default: %(default)s)")
     rep.add_argument("--quick", action="store_true", help="0.2 s signals (3 load periods) instead of 1 s (15)")
     rep.set_defaults(func=_reproduce)
+    raw = argparse.RawDescriptionHelpFormatter
+    sim = sub.add_parser(
+        "simulate",
+        help="simulate one scenario JSON file into an .npz file",
+        formatter_class=raw,
+        description="Simulate the scenario in SCENARIO.json and write the response arrays (time_s, load_Nm, "
+        "motor_torque_Nm, speed_rpm, mesh_phase, mesh_stiffness_N_per_m, acceleration [channels x samples], "
+        "channels, tacho_times_s, internal_rate_Hz) with the scenario JSON and its labels embedded "
+        "(scenario_json, labels_json).",
+        epilog="examples:\n  gear-env sample --n 1 --seed 3 --out scenarios\n"
+        "  gear-env simulate scenarios/scenario_00000.json --out run.npz\n"
+        "  python -c \"import numpy as np; d = np.load('run.npz'); print(d['acceleration'].shape, "
+        "d['labels_json'])\"",
+    )
+    sim.add_argument("scenario", help="scenario JSON file (Scenario.to_json, or written by 'gear-env sample')")
+    sim.add_argument("--out", required=True, help="output .npz file")
+    sim.set_defaults(func=_simulate)
+    sam = sub.add_parser(
+        "sample",
+        help="write N randomly sampled scenario JSON files",
+        formatter_class=raw,
+        description="Draw N scenarios from the ScenarioSampler (default distributions, or those of --sampler) "
+        "with numpy.random.default_rng(SEED), and write them as DIR/scenario_00000.json, ... The same seed "
+        "writes the same files.",
+        epilog="examples:\n  gear-env sample --n 100 --seed 0 --out scenarios\n"
+        "  echo '{\"load_families\": [\"sawtooth\", \"sine\"], \"fault_probability\": 1.0}' > sampler.json\n"
+        "  gear-env sample --n 10 --seed 1 --out faulty --sampler sampler.json",
+    )
+    sam.add_argument("--n", type=int, required=True, help="number of scenarios")
+    sam.add_argument("--seed", type=int, required=True, help="seed of the sampler's Generator")
+    sam.add_argument("--out", required=True, help="output folder")
+    sam.add_argument("--sampler", help="JSON file of ScenarioSampler fields to change from the defaults")
+    sam.set_defaults(func=_sample)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -42,7 +42,7 @@ def motor_characteristic(speeds: np.ndarray, torque: np.ndarray, motor: Motor, p
 
 def load_and_speed(resp, path: Path) -> None:
     """Figs. 6-7: load profile and quasi-static motor speed (first 0.2 s)."""
-    n = min(resp.time_s.size, int(0.2 * resp.scenario.sample_rate_Hz))
+    n = min(resp.time_s.size, int(0.2 * resp.scenario.sensor.sample_rate_Hz))
     fig, axes = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
     axes[0].plot(resp.time_s[:n], resp.load_Nm[:n])
     axes[0].set(ylabel="load [N m]", title="Fig. 6: load (sawtooth 10 -> 31.5 N m, 15 Hz)")
@@ -55,7 +55,7 @@ def load_and_speed(resp, path: Path) -> None:
 
 def mesh_stiffness(resp_saw, resp_const, path: Path) -> None:
     """Fig. 8: Kg over non-dimensional time and the spectrum of its variable part."""
-    fs = resp_saw.scenario.sample_rate_Hz
+    fs = resp_saw.scenario.sensor.sample_rate_Hz
     fgm = resp_saw.mean_mesh_frequency_Hz
     fig, axes = plt.subplots(2, 1, figsize=(7, 6))
     n = int(0.07 * fs)
@@ -79,7 +79,7 @@ def bearing_acceleration(resp_const, resp_saw, channel: str, path: Path) -> None
     fig, axes = plt.subplots(2, 2, figsize=(11, 6))
     for col, (resp, label) in enumerate(((resp_const, "constant load 20.5 N m"), (resp_saw, "sawtooth load"))):
         x = resp.channel(channel)
-        fs = resp.scenario.sample_rate_Hz
+        fs = resp.scenario.sensor.sample_rate_Hz
         n = min(x.size, int(0.2 * fs))
         axes[0, col].plot(resp.time_s[:n], x[:n], lw=0.5)
         axes[0, col].set(xlabel="time [s]", ylabel=f"{channel} acceleration [m/s^2]", title=f"{block} bearing, {label}")

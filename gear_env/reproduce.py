@@ -12,7 +12,8 @@ from gear_env.physics.dynamics import modal_analysis
 from gear_env.physics.loads import ConstantLoad, SawtoothLoad
 from gear_env.physics.motor import motor_torque, starting_torque
 from gear_env.physics.params import Transmission
-from gear_env.simulate import CHANNELS, Response, Scenario, simulate_batch
+from gear_env.scenario import CHANNELS, Scenario
+from gear_env.simulate import Response, simulate_batch
 
 __all__ = ["PAPER", "amplitude_spectrum", "reproduce", "strongest_lines"]
 
@@ -43,7 +44,7 @@ def strongest_lines(freq: np.ndarray, spec: np.ndarray, count: int, min_Hz: floa
 
 def _sidebands(resp: Response, harmonic: int, load_Hz: float) -> dict[str, float]:
     """Amplitude at fgm*h + k f_L (k = -3..3) relative to the largest of them."""
-    freq, spec = amplitude_spectrum(resp.channel("y1"), resp.scenario.sample_rate_Hz)
+    freq, spec = amplitude_spectrum(resp.channel("y1"), resp.scenario.sensor.sample_rate_Hz)
     centre = harmonic * resp.mean_mesh_frequency_Hz
     df = freq[1]
     out = {}
@@ -69,7 +70,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     torque = motor_torque(motor, speeds)
     modes = modal_analysis(tr.gearbox)
     modes_no_mesh = modal_analysis(tr.gearbox, 0.0)
-    freq, spec = amplitude_spectrum(resp_const.channel("y1"), constant.sample_rate_Hz)
+    freq, spec = amplitude_spectrum(resp_const.channel("y1"), constant.sensor.sample_rate_Hz)
     lines = strongest_lines(freq, spec, 6)
     fgm_const = resp_const.mean_mesh_frequency_Hz
     summary = {

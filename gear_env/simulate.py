@@ -1,13 +1,16 @@
 """Scenario -> Response: the whole simulation chain.
 
-load T_L(t) -> motor torque T_M(t) -> quasi-static speed n(t) (motor
-characteristic) -> mesh phase phi(t) -> Kg(phi) -> integration of
-M q'' + C q' + K(t) q = T(t) at a fine internal step -> anti-alias filter
-and decimation to the sensor rate.
+load T_L(t) -> motor torque T_M(t) -> speed n(t) (quasi-static from the motor
+characteristic, or coupled: see ``MotorModel``) -> mesh phase phi(t) ->
+Kg(phi) with the tooth fault's changes -> integration of
+M q'' + C q' + K(t) q = T(t) at a fine internal step -> anti-alias filter and
+decimation to the sensor rate -> the sensor's channels and noise.
 
 Start-up: the run begins ``warmup_s`` before t = 0 in static equilibrium
 under the mean mesh stiffness; the start-up transient of that interval is
-discarded. The mesh phase is 0 at t = 0.
+discarded. In the quasi-static mode the mesh phase is 0 at t = 0; the coupled
+mode starts from the quasi-static state at the start of the warm-up, so its
+phase at t = 0 is near, not exactly, 0.
 """
 
 from __future__ import annotations
@@ -15,117 +18,21 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal, get_args
 
 import numpy as np
 
-from gear_env.physics.decimate import FINAL_FACTOR, Decimator
-from gear_env.physics.dynamics import ModalForm, modal_analysis
+from gear_env.physics.coupled import CoupledForm, coupled_batch, mesh_arrays, motor_array
+from gear_env.physics.decimate import Decimator
+from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.exact import exact_velocities
-from gear_env.physics.loads import ConstantLoad, LoadProfile, SawtoothLoad
 from gear_env.physics.mesh import MeshStiffness, mesh_phase
-from gear_env.physics.motor import LoadSide, MotorStallError, motor_torque_from_load, running_speed
-from gear_env.physics.newmark import check_newmark_parameters, newmark_batch, steps_per_output
-from gear_env.physics.params import Transmission, check_range
+from gear_env.physics.motor import motor_torque_from_load, running_speed
+from gear_env.physics.newmark import newmark_batch
+from gear_env.scenario import CHANNELS, Scenario
 
-__all__ = ["CHANNELS", "Method", "Response", "Scenario", "SolverSettings", "simulate", "simulate_batch"]
+__all__ = ["Response", "simulate", "simulate_batch"]
 
-Method = Literal["newmark", "exact"]
-CHANNELS = ("x1", "y1", "x2", "y2")
-"""Acceleration channels: pinion bearing block (1) and wheel bearing block (2)."""
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """How the equations of motion are integrated.
-
-    Attributes:
-        method: ``"newmark"`` (implicit Newmark, compiled and batched) or
-            ``"exact"`` (exponential propagation split at every stiffness
-            switch: the reference, exact up to roundoff, one scenario at a time).
-        beta, gamma: Newmark parameters; the default average-acceleration
-            rule (1/4, 1/2) is unconditionally stable and adds no numerical
-            damping. Must satisfy gamma >= 1/2, beta >= (gamma + 1/2)^2 / 4.
-        max_frequency_error: accuracy criterion for the internal step: the
-            relative frequency error Newmark makes on the highest
-            eigenfrequency of the stiffest system (Kg = Kgmax) [-]. The step is
-            the largest with an integer number of steps per output sample
-            (a multiple of 4) that meets it.
-        warmup_s: simulated time before t = 0 whose start-up transient is
-            discarded [s].
-    """
-
-    method: Method = "newmark"
-    beta: float = 0.25
-    gamma: float = 0.5
-    max_frequency_error: float = 5e-5
-    warmup_s: float = 0.1
-
-    def __post_init__(self) -> None:
-        if self.method not in get_args(Method):
-            raise ValueError(f"SolverSettings.method = {self.method!r} must be one of {get_args(Method)}")
-        check_newmark_parameters(self.beta, self.gamma)
-        check_range("SolverSettings", "max_frequency_error", self.max_frequency_error, 0.0, 0.1, low_open=True)
-        check_range("SolverSettings", "warmup_s", self.warmup_s, 0.0)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """Everything that decides one simulated run.
-
-    Attributes:
-        transmission: motor and gear stage parameters.
-        load: the load profile T_L(t).
-        duration_s: length of the output signal [s].
-        sample_rate_Hz: sensor sampling rate [Hz].
-        load_side: where the load torque acts (see ``LoadSide``); ``"motor"``
-            is the paper-reproduction setting.
-        solver: integration settings.
-    """
-
-    transmission: Transmission = Transmission()
-    load: LoadProfile = SawtoothLoad()
-    duration_s: float = 1.0
-    sample_rate_Hz: float = 20000.0
-    load_side: LoadSide = "motor"
-    solver: SolverSettings = SolverSettings()
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.transmission, Transmission):
-            raise ValueError(f"Scenario.transmission = {self.transmission!r} must be a Transmission")
-        if not isinstance(self.load, ConstantLoad | SawtoothLoad):
-            raise ValueError(f"Scenario.load = {self.load!r} must be a load profile")
-        if not isinstance(self.solver, SolverSettings):
-            raise ValueError(f"Scenario.solver = {self.solver!r} must be SolverSettings")
-        check_range("Scenario", "duration_s", self.duration_s, 0.0, low_open=True)
-        check_range("Scenario", "sample_rate_Hz", self.sample_rate_Hz, 0.0, low_open=True)
-        if round(self.duration_s * self.sample_rate_Hz) < 2:
-            raise ValueError(
-                f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "
-                f"sample_rate_Hz = {self.sample_rate_Hz!r}"
-            )
-        peak = float(motor_torque_from_load(self.load.peak_Nm, self.transmission.gearbox, self.load_side))
-        tb = self.transmission.motor.breakdown_torque_Nm
-        if peak > tb:
-            raise MotorStallError(
-                f"Scenario.load peaks at {self.load.peak_Nm:g} N m ({peak:g} N m at the motor with "
-                f"load_side = {self.load_side!r}), above the motor's breakdown torque {tb:g} N m: "
-                "the motor would stall"
-            )
-
-    @property
-    def num_samples(self) -> int:
-        """Number of output samples."""
-        return int(round(self.duration_s * self.sample_rate_Hz))
-
-    @property
-    def steps_per_sample(self) -> int:
-        """Internal integration steps per output sample (from the accuracy criterion)."""
-        gb = self.transmission.gearbox
-        f_top = float(modal_analysis(gb, gb.mesh_stiffness_max_N_per_m).frequencies_Hz.max())
-        r = steps_per_output(f_top, self.sample_rate_Hz, self.solver.beta, self.solver.gamma,
-                             self.solver.max_frequency_error)
-        return FINAL_FACTOR * math.ceil(r / FINAL_FACTOR)
+_SIGNALS = ("load", "torque", "speed", "phase")
 
 
 @dataclass(frozen=True)
@@ -138,10 +45,14 @@ class Response:
         load_Nm: (n,) load profile value T_L [N m].
         motor_torque_Nm: (n,) motor torque T_M [N m].
         speed_rpm: (n,) motor (= pinion) speed [rpm].
-        mesh_phase: (n,) mesh phase [mesh cycles], 0 at t = 0.
+        mesh_phase: (n,) mesh phase [mesh cycles].
         mesh_stiffness_N_per_m: (n,) Kg at the sample times [N/m].
-        acceleration: (4, n) bearing-block accelerations [m/s^2], rows as
-            ``CHANNELS`` (x1, y1: pinion block; x2, y2: wheel block).
+        acceleration: (len(channels), n) bearing-block accelerations
+            [m/s^2], rows in the order of ``scenario.sensor.channels``, with
+            the sensor's noise.
+        tacho_times_s: times [s] at which the pinion completes a revolution
+            (mesh phase a multiple of Z1: pinion tooth 0 engaging), in [0,
+            duration); the once-per-revolution tachometer.
         internal_rate_Hz: the integration rate [Hz].
     """
 
@@ -153,13 +64,23 @@ class Response:
     mesh_phase: np.ndarray
     mesh_stiffness_N_per_m: np.ndarray
     acceleration: np.ndarray
+    tacho_times_s: np.ndarray
     internal_rate_Hz: float = field(default=0.0)
 
     def channel(self, name: str) -> np.ndarray:
-        """One acceleration channel by name (``"x1"``, ``"y1"``, ``"x2"``, ``"y2"``)."""
-        if name not in CHANNELS:
-            raise ValueError(f"channel = {name!r} must be one of {CHANNELS}")
-        return self.acceleration[CHANNELS.index(name)]
+        """One recorded acceleration channel by name (``"x1"``, ``"y1"``, ``"x2"``, ``"y2"``)."""
+        channels = self.scenario.sensor.channels
+        if name not in channels:
+            raise ValueError(f"channel = {name!r} was not recorded; the sensor has {channels}")
+        return self.acceleration[channels.index(name)]
+
+    @property
+    def tachometer(self) -> np.ndarray:
+        """(n,) once-per-revolution pulse train: 1.0 at the first sample at or after each pulse, else 0."""
+        pulses = np.zeros(self.time_s.size)
+        idx = np.ceil(self.tacho_times_s * self.scenario.sensor.sample_rate_Hz - 1e-9).astype(int)
+        pulses[idx[idx < pulses.size]] = 1.0
+        return pulses
 
     @property
     def mean_mesh_frequency_Hz(self) -> float:
@@ -171,42 +92,49 @@ class _Timeline:
     """Internal grid shared by a batch: index i is at t = (i - first_output) dt."""
 
     def __init__(self, scenario: Scenario):
+        self.fs = scenario.sensor.sample_rate_Hz
         self.factor = scenario.steps_per_sample
-        self.rate = scenario.sample_rate_Hz * self.factor
+        self.rate = self.fs * self.factor
         self.dt = 1.0 / self.rate
         self.count = scenario.num_samples
-        span = Decimator(self.factor, scenario.sample_rate_Hz, 10**9, self.count).span
+        span = Decimator(self.factor, self.fs, 10**9, self.count).span
         warm = max(math.ceil(scenario.solver.warmup_s * self.rate), span)
         self.first_output = self.factor * math.ceil(warm / self.factor)
         self.size = self.first_output + (self.count - 1) * self.factor + span + 1
 
+    def decimator(self) -> Decimator:
+        return Decimator(self.factor, self.fs, self.first_output, self.count)
+
 
 class _Drive:
-    """Load, torque, speed, phase and Kg of each scenario on the internal grid."""
+    """Load, torque, quasi-static speed, phase and Kg of each scenario on the internal grid."""
 
     def __init__(self, scenarios: Sequence[Scenario], timeline: _Timeline):
         self.scenarios = scenarios
         self.timeline = timeline
-        self.meshes = [MeshStiffness.from_gearbox(s.transmission.gearbox) for s in scenarios]
+        self.meshes = [MeshStiffness.from_gearbox(s.transmission.gearbox, [s.fault] if s.fault else [])
+                       for s in scenarios]
+        start, end = -timeline.first_output * timeline.dt, (timeline.size - timeline.first_output) * timeline.dt
+        self.loads = [s.load.realize(s.generators()[0], start, end) for s in scenarios]
         # Phase at index 0 such that the phase is 0 at t = 0 (index first_output).
         warm = self.evaluate(np.arange(timeline.first_output + 1), np.zeros(len(scenarios)))
         self.phase0 = -warm["phase"][:, -1]
 
+    def torque(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Load and motor-referred load torque at the indices ``idx``, (B, len(idx)) each."""
+        t = (idx - self.timeline.first_output) * self.timeline.dt
+        load = np.stack([f(t) for f in self.loads])
+        referred = np.stack([motor_torque_from_load(x, s.transmission.gearbox, s.load_side)
+                             for x, s in zip(load, self.scenarios, strict=True)])
+        return load, referred
+
     def evaluate(self, idx: np.ndarray, phase_first: np.ndarray) -> dict[str, np.ndarray]:
-        """Signals at the consecutive indices ``idx``; ``phase_first`` is the phase at idx[0]."""
-        tl = self.timeline
-        t = (idx - tl.first_output) * tl.dt
-        out: dict[str, list[np.ndarray]] = {"load": [], "torque": [], "speed": [], "phase": []}
-        for s, p0 in zip(self.scenarios, phase_first, strict=True):
-            gb = s.transmission.gearbox
-            load = s.load(t)
-            torque = motor_torque_from_load(load, gb, s.load_side)
-            speed = running_speed(s.transmission.motor, torque)
-            out["load"].append(load)
-            out["torque"].append(torque)
-            out["speed"].append(speed)
-            out["phase"].append(p0 + mesh_phase(speed, tl.dt, gb.pinion_teeth))
-        return {k: np.stack(v) for k, v in out.items()} | {"t": t}
+        """Quasi-static signals at the consecutive indices ``idx``; ``phase_first`` is the phase at idx[0]."""
+        load, torque = self.torque(idx)
+        speed = np.stack([running_speed(s.transmission.motor, x) for x, s in zip(torque, self.scenarios, strict=True)])
+        phase = np.stack([p0 + mesh_phase(n, self.timeline.dt, s.transmission.gearbox.pinion_teeth)
+                          for p0, n, s in zip(phase_first, speed, self.scenarios, strict=True)])
+        return {"load": load, "torque": torque, "speed": speed, "phase": phase}
 
     def step_stiffness(self, phase: np.ndarray) -> np.ndarray:
         """Kg averaged over each step's cell [i - 1/2, i + 1/2] for the inner points.
@@ -225,14 +153,16 @@ def simulate(scenario: Scenario) -> Response:
 
 
 def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None) -> list[Response]:
-    """Simulate scenarios of equal duration, sampling rate and solver settings.
+    """Simulate scenarios of equal duration, sampling rate, motor model and solver settings.
 
     Newmark runs all of them through one compiled kernel call per block of
     internal steps (parallel over scenarios); memory stays bounded by the
-    block size whatever the duration.
+    block size whatever the duration. Each response equals the one
+    ``simulate`` gives for its scenario alone.
 
     Args:
-        scenarios: the runs; they may differ in transmission and load.
+        scenarios: the runs; they may differ in transmission, load, fault,
+            channels, noise and seed.
         block_steps: internal steps per block (default: about 2**22 values
             per array across the batch).
     """
@@ -243,51 +173,85 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
     for i, s in enumerate(scenarios):
         if not isinstance(s, Scenario):
             raise ValueError(f"scenarios[{i}] = {s!r} must be a Scenario")
-        for name in ("duration_s", "sample_rate_Hz", "solver"):
+        for name in ("duration_s", "motor_model", "solver"):
             if getattr(s, name) != getattr(ref, name):
                 raise ValueError(
                     f"scenarios[{i}].{name} = {getattr(s, name)!r} differs from scenarios[0].{name} = "
-                    f"{getattr(ref, name)!r}: a batch shares one time grid"
+                    f"{getattr(ref, name)!r}: a batch shares one time grid and kernel"
                 )
+        if s.sensor.sample_rate_Hz != ref.sensor.sample_rate_Hz:
+            raise ValueError(
+                f"scenarios[{i}].sensor.sample_rate_Hz = {s.sensor.sample_rate_Hz!r} differs from "
+                f"scenarios[0].sensor.sample_rate_Hz = {ref.sensor.sample_rate_Hz!r}: a batch shares one time grid"
+            )
     timeline = _Timeline(ref)
     drive = _Drive(scenarios, timeline)
     if ref.solver.method == "exact":
-        acc, signals = _run_exact(scenarios, drive)
+        acc, signals = _run_exact(drive)
+    elif ref.motor_model == "coupled":
+        acc, signals = _run_coupled(drive, block_steps)
     else:
-        acc, signals = _run_newmark(scenarios, drive, block_steps)
-    meshes = drive.meshes
-    return [
-        Response(
-            scenario=s,
-            time_s=np.arange(timeline.count) / s.sample_rate_Hz,
-            load_Nm=signals["load"][b],
-            motor_torque_Nm=signals["torque"][b],
-            speed_rpm=signals["speed"][b],
-            mesh_phase=signals["phase"][b],
-            mesh_stiffness_N_per_m=meshes[b].sample(signals["phase"][b]),
-            acceleration=acc[b],
-            internal_rate_Hz=timeline.rate,
-        )
-        for b, s in enumerate(scenarios)
-    ]
+        acc, signals = _run_newmark(drive, block_steps)
+    return [_response(s, drive.meshes[b], acc[b], {k: v[b] for k, v in signals.items()}, timeline)
+            for b, s in enumerate(scenarios)]
+
+
+def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, signals: dict[str, np.ndarray],
+              timeline: _Timeline) -> Response:
+    time = np.arange(timeline.count) / timeline.fs
+    measured = acc[[CHANNELS.index(c) for c in s.sensor.channels]]
+    if s.sensor.snr_dB is not None:
+        sigma = np.sqrt((measured**2).mean(axis=1, keepdims=True) / 10.0 ** (s.sensor.snr_dB / 10.0))
+        measured = measured + sigma * s.generators()[1].standard_normal(measured.shape)
+    return Response(
+        scenario=s,
+        time_s=time,
+        load_Nm=signals["load"],
+        motor_torque_Nm=signals["torque"],
+        speed_rpm=signals["speed"],
+        mesh_phase=signals["phase"],
+        mesh_stiffness_N_per_m=mesh.sample(signals["phase"]),
+        acceleration=measured,
+        tacho_times_s=_revolution_times(time, signals["phase"] / s.transmission.gearbox.pinion_teeth),
+        internal_rate_Hz=timeline.rate,
+    )
+
+
+def _revolution_times(time: np.ndarray, revolutions: np.ndarray) -> np.ndarray:
+    """Times at which ``revolutions`` passes an integer, linearly interpolated between samples.
+
+    The phase is smooth on the scale of one sample (50 us at 20 kHz), so the
+    interpolation error is far below a sample period.
+    """
+    k = np.arange(math.ceil(revolutions[0]), math.floor(revolutions[-1]) + 1)
+    # Phase increases monotonically (the speed stays positive on the stable branch).
+    return np.interp(k, revolutions, time)
 
 
 def _output_samples(values: dict[str, np.ndarray], idx: np.ndarray, timeline: _Timeline,
                     store: dict[str, list[np.ndarray]]) -> None:
     rel = idx - timeline.first_output
     pick = (rel >= 0) & (rel % timeline.factor == 0) & (rel < timeline.count * timeline.factor)
-    for k in ("load", "torque", "speed", "phase"):
+    for k in _SIGNALS:
         store[k].append(values[k][:, pick])
 
 
-def _run_newmark(scenarios: Sequence[Scenario], drive: _Drive, block_steps: int | None):
-    tl = drive.timeline
+def _blocks(size: int, batch: int, block_steps: int | None):
+    block = block_steps or max(4096, 2**22 // batch)
+    for s in range(1, size, block):
+        yield s, min(s + block, size)
+
+
+def _stack(objects, *names):
+    return (np.stack([getattr(o, k) for o in objects]) for k in names)
+
+
+def _run_newmark(drive: _Drive, block_steps: int | None):
+    tl, scenarios = drive.timeline, drive.scenarios
     modal = [ModalForm.from_gearbox(s.transmission.gearbox) for s in scenarios]
-    lam, c, u, g = (np.stack([getattr(m, k) for m in modal]) for k in ("lam", "c", "u", "g"))
+    lam, c, u, g, rows = _stack(modal, "lam", "c", "u", "g", "bearing_rows")
     cm = np.array([m.mesh_damping for m in modal])
-    rows = np.stack([m.bearing_rows for m in modal])
     nb = len(scenarios)
-    block = block_steps or max(4096, 2**22 // nb)
 
     # Index 0: static equilibrium under the mean Kg, with the acceleration
     # consistent with the Kg of the first cell (its left half extrapolated).
@@ -301,13 +265,12 @@ def _run_newmark(scenarios: Sequence[Scenario], drive: _Drive, block_steps: int 
         eta = m.static_deflection(drive.meshes[b].mean, torque)
         state[b, 0] = eta
         state[b, 2] = m.g * torque - m.lam * eta - kg0[b] * m.u * (m.u @ eta)
-    decimator = Decimator(tl.factor, scenarios[0].sample_rate_Hz, tl.first_output, tl.count)
+    decimator = tl.decimator()
     outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[..., None])]
-    store: dict[str, list[np.ndarray]] = {"load": [], "torque": [], "speed": [], "phase": []}
+    store: dict[str, list[np.ndarray]] = {k: [] for k in _SIGNALS}
     phase_prev = p[:, 0]
     beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
-    for s in range(1, tl.size, block):
-        e = min(s + block, tl.size)
+    for s, e in _blocks(tl.size, nb, block_steps):
         idx = np.arange(s - 1, e + 1)
         vals = drive.evaluate(idx, phase_prev)
         kg = drive.step_stiffness(vals["phase"])
@@ -320,10 +283,49 @@ def _run_newmark(scenarios: Sequence[Scenario], drive: _Drive, block_steps: int 
     return acc, {k: np.concatenate(v, axis=-1) for k, v in store.items()}
 
 
-def _run_exact(scenarios: Sequence[Scenario], drive: _Drive):
-    tl = drive.timeline
+def _run_coupled(drive: _Drive, block_steps: int | None):
+    tl, scenarios = drive.timeline, drive.scenarios
+    forms = [CoupledForm.from_gearbox(s.transmission.gearbox) for s in scenarios]
+    lam, c, u, gm, gl, rows, speed_row, angle_row = _stack(
+        forms, "lam", "c", "u", "g_motor", "g_load", "bearing_rows", "speed_row", "angle_row")
+    cm = np.array([f.mesh_damping for f in forms])
+    motor = np.stack([motor_array(s.transmission.motor) for s in scenarios])
+    z1 = np.array([float(s.transmission.gearbox.pinion_teeth) for s in scenarios])
+    mesh = mesh_arrays(drive.meshes)
+    nb = len(scenarios)
+
+    # Index 0: the quasi-static state (running speed, static deflection under the mean Kg).
+    first = drive.evaluate(np.arange(0, 2), drive.phase0)
+    state = np.zeros((nb, 3, lam.shape[1]))
+    for b, f in enumerate(forms):
+        torque = first["torque"][b, 0]
+        eta = f.static_deflection(drive.meshes[b].mean, torque)
+        state[b, 0] = eta
+        state[b, 1, f.rigid] = first["speed"][b, 0] * (2.0 * math.pi / 60.0) / f.speed_row[f.rigid]
+        kg0 = drive.meshes[b].sample(first["phase"][b, 0])
+        state[b, 2] = (f.g_motor + f.g_load) * torque - f.lam * eta - kg0 * f.u * (f.u @ eta)
+    decimator = tl.decimator()
+    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[..., None])]
+    store: dict[str, list[np.ndarray]] = {k: [] for k in _SIGNALS}
+    beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
+    for s, e in _blocks(tl.size, nb, block_steps):
+        idx = np.arange(s, e)
+        load, referred = drive.torque(idx)
+        out = np.empty((nb, e - s, rows.shape[1]))
+        aux = np.empty((nb, e - s, 4))
+        coupled_batch(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, tl.dt, motor, z1,
+                      drive.phase0, *mesh, referred, state, out, aux)
+        outputs.append(decimator.push(np.swapaxes(out, 1, 2)))
+        vals = {"load": load, "speed": aux[..., 0], "phase": aux[..., 1], "torque": aux[..., 3]}
+        _output_samples(vals, idx, tl, store)
+    acc = np.concatenate(outputs, axis=-1)
+    return acc, {k: np.concatenate(v, axis=-1) for k, v in store.items()}
+
+
+def _run_exact(drive: _Drive):
+    tl, scenarios = drive.timeline, drive.scenarios
     vals = drive.evaluate(np.arange(tl.size + 1), drive.phase0)
-    decimator_args = (tl.factor, scenarios[0].sample_rate_Hz, tl.first_output, tl.count)
+    t = (np.arange(tl.size + 1) - tl.first_output) * tl.dt
     acc = []
     for b, s in enumerate(scenarios):
         modal = ModalForm.from_gearbox(s.transmission.gearbox)
@@ -332,12 +334,10 @@ def _run_exact(scenarios: Sequence[Scenario], drive: _Drive):
         # Nodes t_0, t_{1/2}, t_{3/2}, ...: the velocity jump over a cell is the
         # cell's mean acceleration, the quantity Newmark's nodal value approximates.
         mid = lambda x: np.concatenate([x[:1], 0.5 * (x[:-1] + x[1:])])  # noqa: E731
-        v = exact_velocities(modal, mesh, mid(vals["t"]), mid(vals["phase"][b]), mid(vals["torque"][b]), eta0)
+        v = exact_velocities(modal, mesh, mid(t), mid(vals["phase"][b]), mid(vals["torque"][b]), eta0)
         a = np.zeros((tl.size, v.shape[1]))
         a[1:] = np.diff(v[1:], axis=0)[: tl.size - 1] / tl.dt
-        a[0] = 0.0
-        acc.append(Decimator(*decimator_args).push(a.T))
-    idx = np.arange(tl.size + 1)
-    store: dict[str, list[np.ndarray]] = {"load": [], "torque": [], "speed": [], "phase": []}
-    _output_samples(vals, idx, tl, store)
+        acc.append(tl.decimator().push(a.T))
+    store: dict[str, list[np.ndarray]] = {k: [] for k in _SIGNALS}
+    _output_samples(vals, np.arange(tl.size + 1), tl, store)
     return np.stack(acc), {k: np.concatenate(v, axis=-1) for k, v in store.items()}

@@ -1,9 +1,8 @@
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
 from gear_env import Gearbox
+from gear_env.physics.faults import ToothCrack
 from gear_env.physics.mesh import MeshStiffness, mesh_phase
 
 
@@ -36,20 +35,10 @@ def test_phase_integrates_the_pinion_speed():
     np.testing.assert_allclose(mesh_phase(speed, dt, 20), exact, atol=1e-7)
 
 
-@dataclass(frozen=True)
-class HalfStiffness:
-    """A test modifier: the tooth's pairs keep half their stiffness over the whole contact."""
-
-    wheel: str
-    tooth: int
-
-    def apply(self, breaks, values):
-        return breaks, 0.5 * values
-
-
 def test_tooth_modifiers_plug_in_per_tooth():
     g = Gearbox()
-    mesh = MeshStiffness.from_gearbox(g, [HalfStiffness("pinion", 3)])
+    half = 2.0 / 3.0  # a tooth losing 2/3 of its stiffness leaves its pair half (teeth in series)
+    mesh = MeshStiffness.from_gearbox(g, [ToothCrack("pinion", 3, half)])
     assert mesh.period == 20
     cycle = np.arange(20) + 0.8  # single-pair zone of each cycle: only pair k
     kg = mesh.sample(cycle)
@@ -58,8 +47,8 @@ def test_tooth_modifiers_plug_in_per_tooth():
     kg2 = mesh.sample(np.arange(20) + 0.3)
     np.testing.assert_allclose(kg2[[3, 4]], 1.875e8)
     assert np.all(np.delete(kg2, [3, 4]) == 2.5e8)
-    both = MeshStiffness.from_gearbox(Gearbox(pinion_teeth=3, wheel_teeth=4), [HalfStiffness("pinion", 0),
-                                                                               HalfStiffness("wheel", 1)])
+    both = MeshStiffness.from_gearbox(Gearbox(pinion_teeth=3, wheel_teeth=4),
+                                      [ToothCrack("pinion", 0, half), ToothCrack("wheel", 1, half)])
     assert both.period == 12
-    with pytest.raises(ValueError, match=r"ToothModifier.tooth = 20 is outside \[0, 19\] for the pinion"):
-        MeshStiffness.from_gearbox(g, [HalfStiffness("pinion", 20)])
+    with pytest.raises(ValueError, match=r"ToothCrack.tooth = 20 is outside \[0, 19\]: the pinion has 20 teeth"):
+        MeshStiffness.from_gearbox(g, [ToothCrack("pinion", 20, 0.5)])

@@ -114,7 +114,7 @@ def test_bad_inputs_are_clear_errors():
         SawtoothLoad(rise_fraction=0.0)
     with pytest.raises(ValueError, match=r"scenarios\[1\].duration_s = 0.5 differs"):
         simulate_batch([Scenario(duration_s=0.1), Scenario(duration_s=0.5)])
-    with pytest.raises(ValueError, match="channel = 'z1' must be one of"):
+    with pytest.raises(ValueError, match="channel = 'z1' was not recorded; the sensor has"):
         simulate(Scenario(duration_s=0.01, solver=SolverSettings(warmup_s=0.0))).channel("z1")
 
 

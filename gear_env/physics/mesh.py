@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -57,10 +57,21 @@ def pair_profile(gearbox: Gearbox) -> tuple[np.ndarray, np.ndarray]:
 
 
 class ToothModifier(Protocol):
-    """A change of the stiffness of every pair that one tooth takes part in."""
+    """A change of the stiffness of the pairs some teeth take part in (see ``faults``)."""
 
-    wheel: Literal["pinion", "wheel"]
-    tooth: int
+    severity: float
+
+    def check(self, gearbox: Gearbox) -> None:
+        """Raise ``ValueError`` if the modifier does not fit this gearbox."""
+        ...
+
+    def period(self, gearbox: Gearbox) -> int:
+        """Mesh cycles after which the modified pattern repeats."""
+        ...
+
+    def acts_on(self, pair: int, gearbox: Gearbox) -> bool:
+        """Whether pair ``pair`` (engaging at phase ``pair``) is changed."""
+        ...
 
     def apply(self, breaks: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the modified (breaks, values) of one pair's profile."""
@@ -84,24 +95,22 @@ class MeshStiffness:
 
     @classmethod
     def from_gearbox(cls, gearbox: Gearbox, modifiers: Sequence[ToothModifier] = ()) -> MeshStiffness:
-        """Assemble Kg(phi) from the pair profile and the tooth modifiers."""
-        z = {"pinion": gearbox.pinion_teeth, "wheel": gearbox.wheel_teeth}
+        """Assemble Kg(phi) from the pair profile and the tooth modifiers.
+
+        A modifier of severity 0 changes nothing and is left out, so the result
+        is the healthy mesh bit for bit (same period, same segments).
+        """
         for m in modifiers:
-            if m.wheel not in z:
-                raise ValueError(f"ToothModifier.wheel = {m.wheel!r} must be 'pinion' or 'wheel'")
-            if not 0 <= m.tooth < z[m.wheel]:
-                raise ValueError(
-                    f"ToothModifier.tooth = {m.tooth!r} is outside [0, {z[m.wheel] - 1}] "
-                    f"for the {m.wheel}"
-                )
-        period = math.lcm(1, *(z[m.wheel] for m in modifiers))
+            m.check(gearbox)
+        modifiers = [m for m in modifiers if m.severity > 0]
+        period = math.lcm(1, *(m.period(gearbox) for m in modifiers))
         base = pair_profile(gearbox)
         c = gearbox.contact_ratio
 
         def profile(pair: int) -> tuple[np.ndarray, np.ndarray]:
             breaks, values = base
             for m in modifiers:
-                if pair % z[m.wheel] == m.tooth:
+                if m.acts_on(pair, gearbox):
                     breaks, values = m.apply(breaks, values)
             return breaks, values
 

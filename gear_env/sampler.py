@@ -1,0 +1,243 @@
+"""ScenarioSampler: documented random distributions over scenarios.
+
+One draw (``ScenarioSampler.sample(rng)``), in this order, all from the given
+``numpy.random.Generator``:
+
+1. Load family: uniform over ``load_families``.
+2. Mean load m ~ U(mean_torque_Nm); fluctuation amplitude A = U(0.2, 1) x the
+   room left, min(max_peak_Nm - m, m - min_torque_Nm), so every load stays in
+   [min_torque_Nm, max_peak_Nm] and never stalls the motor.
+3. Frequency f (repetition frequency of periodic loads, fundamental of
+   harmonics, bandwidth of the random load): log-uniform over the allowed
+   set, the union of ``frequency_ranges_Hz`` minus
+   ``excluded_frequency_ranges_Hz``. Constant and ramp loads have none.
+4. Family parameters: sawtooth low/high m -+ A, rise fraction U(0.5, 1);
+   sine amplitude A, phase U(0, 2 pi); square low/high m -+ A, duty U(0.2,
+   0.8); harmonics: 2-4 harmonics with amplitudes A (1/k) / sum(1/k) and
+   random phases; random: deviation A; digging: low/high m -+ A, rise
+   fraction U(0.6, 0.95), cycle-to-cycle variation U(0, 0.3); ramp: from m -+ A
+   to m +- A (direction random), starting at U(0, duration/2), lasting 0 (a
+   step) with probability 1/2, else U(0, duration/4).
+5. Fault: with probability ``fault_probability`` one fault, kind uniform over
+   ``fault_kinds``; local faults on a wheel uniform over ``fault_wheels`` and a
+   tooth uniform over its teeth, severity U(severity_range); spall position
+   U(0.1, 0.9), width U(0.05, 0.3); wear severity U(wear_severity_range).
+6. Sensor: ``channels`` at ``sample_rate_Hz``; SNR U(snr_dB_range) dB, or clean
+   if ``snr_dB_range`` is None.
+7. Seed of the scenario (its random load path and noise): integers(2**63).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gear_env.physics.faults import FAULT_KINDS, ToothBreakage, ToothCrack, ToothSpall, Wear
+from gear_env.physics.loads import (
+    LOAD_KINDS,
+    ConstantLoad,
+    DiggingLoad,
+    HarmonicLoad,
+    RampLoad,
+    RandomLoad,
+    SawtoothLoad,
+    SineLoad,
+    SquareLoad,
+)
+from gear_env.physics.motor import LoadSide, motor_torque_from_load
+from gear_env.physics.params import Transmission, check_range
+from gear_env.scenario import CHANNELS, Channel, MotorModel, Scenario, Sensor, SolverSettings
+from gear_env.serialize import Serializable
+
+__all__ = ["ScenarioSampler"]
+
+UNTIMED_FAMILIES = ("constant", "ramp")
+"""Load families without a characteristic frequency: the frequency ranges do not filter them."""
+
+
+@dataclass(frozen=True)
+class ScenarioSampler(Serializable):
+    """Draws scenarios from the distributions in the module docstring.
+
+    Attributes:
+        transmission: the machine (fixed for every draw).
+        duration_s: signal length [s].
+        load_families: load kinds to draw from (see ``LOAD_KINDS``).
+        frequency_ranges_Hz: allowed (low, high) ranges of the load frequency [Hz].
+        excluded_frequency_ranges_Hz: ranges removed from the allowed ones [Hz].
+        mean_torque_Nm: (low, high) range of the mean load [N m].
+        min_torque_Nm, max_peak_Nm: bounds every load stays within [N m];
+            max_peak_Nm must not exceed the motor's breakdown torque.
+        fault_probability: probability that a scenario has a fault [-].
+        fault_kinds: fault kinds to draw from (see ``FAULT_KINDS``).
+        fault_wheels: wheels local faults may sit on.
+        severity_range: (low, high) severity of crack, spall and breakage [-].
+        wear_severity_range: (low, high) severity of wear [-].
+        channels, sample_rate_Hz: the sensor (see ``Sensor``).
+        snr_dB_range: (low, high) SNR [dB], or None for clean signals.
+        load_side, motor_model, solver: as in ``Scenario``, fixed.
+    """
+
+    transmission: Transmission = Transmission()
+    duration_s: float = 0.5
+    load_families: tuple[str, ...] = tuple(LOAD_KINDS)
+    frequency_ranges_Hz: tuple[tuple[float, float], ...] = ((1.0, 40.0),)
+    excluded_frequency_ranges_Hz: tuple[tuple[float, float], ...] = ()
+    mean_torque_Nm: tuple[float, float] = (8.0, 24.0)
+    min_torque_Nm: float = 2.0
+    max_peak_Nm: float = 30.0
+    fault_probability: float = 0.5
+    fault_kinds: tuple[str, ...] = tuple(FAULT_KINDS)
+    fault_wheels: tuple[str, ...] = ("pinion", "wheel")
+    severity_range: tuple[float, float] = (0.2, 1.0)
+    wear_severity_range: tuple[float, float] = (0.02, 0.2)
+    channels: tuple[Channel, ...] = ("y1",)
+    sample_rate_Hz: float = 20000.0
+    snr_dB_range: tuple[float, float] | None = (10.0, 40.0)
+    load_side: LoadSide = "motor"
+    motor_model: MotorModel = "quasi-static"
+    solver: SolverSettings = SolverSettings()
+
+    def __post_init__(self) -> None:
+        name = "ScenarioSampler"
+        check_range(name, "duration_s", self.duration_s, 0.0, low_open=True)
+        check_range(name, "sample_rate_Hz", self.sample_rate_Hz, 0.0, low_open=True)
+        _check_choices(name, "load_families", self.load_families, tuple(LOAD_KINDS))
+        _check_choices(name, "fault_kinds", self.fault_kinds, tuple(FAULT_KINDS), allow_empty=True)
+        _check_choices(name, "fault_wheels", self.fault_wheels, ("pinion", "wheel"))
+        _check_choices(name, "channels", self.channels, CHANNELS)
+        for field in ("frequency_ranges_Hz", "excluded_frequency_ranges_Hz"):
+            for i, r in enumerate(getattr(self, field)):
+                _check_pair(name, f"{field}[{i}]", r, 0.0, math.inf, low_open=True)
+        check_range(name, "min_torque_Nm", self.min_torque_Nm, 0.0)
+        tb = self.transmission.motor.breakdown_torque_Nm
+        limit = tb / float(motor_torque_from_load(1.0, self.transmission.gearbox, self.load_side))
+        check_range(name, "max_peak_Nm", self.max_peak_Nm, self.min_torque_Nm, limit, low_open=True)
+        _check_pair(name, "mean_torque_Nm", self.mean_torque_Nm, self.min_torque_Nm, self.max_peak_Nm)
+        check_range(name, "fault_probability", self.fault_probability, 0.0, 1.0)
+        if self.fault_probability > 0 and not self.fault_kinds:
+            raise ValueError(f"{name}.fault_kinds is empty but fault_probability = {self.fault_probability!r} > 0")
+        _check_pair(name, "severity_range", self.severity_range, 0.0, 1.0, low_open=True)
+        _check_pair(name, "wear_severity_range", self.wear_severity_range, 0.0, 1.0, low_open=True)
+        if self.snr_dB_range is not None:
+            _check_pair(name, "snr_dB_range", self.snr_dB_range, -60.0, 200.0)
+        timed = [f for f in self.load_families if f not in UNTIMED_FAMILIES]
+        if timed and not self.allowed_frequency_ranges_Hz:
+            raise ValueError(
+                f"{name}: frequency_ranges_Hz = {self.frequency_ranges_Hz!r} minus excluded_frequency_ranges_Hz = "
+                f"{self.excluded_frequency_ranges_Hz!r} leaves no frequency for the load families {timed}"
+            )
+        # Validates the fixed parts once (sensor, durations, solver, motor model).
+        Scenario(transmission=self.transmission, load=ConstantLoad(self.mean_torque_Nm[0]), sensor=self._sensor(None),
+                 duration_s=self.duration_s, load_side=self.load_side, motor_model=self.motor_model,
+                 solver=self.solver)
+
+    @property
+    def allowed_frequency_ranges_Hz(self) -> tuple[tuple[float, float], ...]:
+        """The allowed load frequencies as disjoint sorted ranges [Hz]."""
+        ranges = _union(self.frequency_ranges_Hz)
+        for lo, hi in self.excluded_frequency_ranges_Hz:
+            ranges = [piece for a, b in ranges for piece in ((a, min(b, lo)), (max(a, hi), b)) if piece[1] > piece[0]]
+        return tuple(ranges)
+
+    def sample(self, rng: np.random.Generator) -> Scenario:
+        """One scenario drawn from ``rng``."""
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng = {rng!r} must be a numpy.random.Generator (np.random.default_rng(seed))")
+        family = self.load_families[rng.integers(len(self.load_families))]
+        load = self._load(family, rng)
+        fault = self._fault(rng) if rng.random() < self.fault_probability else None
+        snr = None if self.snr_dB_range is None else float(rng.uniform(*self.snr_dB_range))
+        return Scenario(
+            transmission=self.transmission,
+            load=load,
+            fault=fault,
+            sensor=self._sensor(snr),
+            duration_s=self.duration_s,
+            seed=int(rng.integers(2**63)),
+            load_side=self.load_side,
+            motor_model=self.motor_model,
+            solver=self.solver,
+        )
+
+    def _sensor(self, snr: float | None) -> Sensor:
+        return Sensor(channels=self.channels, sample_rate_Hz=self.sample_rate_Hz, snr_dB=snr)
+
+    def _frequency(self, rng: np.random.Generator) -> float:
+        ranges = self.allowed_frequency_ranges_Hz
+        widths = np.array([math.log(b / a) for a, b in ranges])
+        lo, hi = ranges[rng.choice(len(ranges), p=widths / widths.sum())]
+        return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+    def _load(self, family: str, rng: np.random.Generator):
+        m = float(rng.uniform(*self.mean_torque_Nm))
+        room = min(self.max_peak_Nm - m, m - self.min_torque_Nm)
+        a = float(rng.uniform(0.2, 1.0)) * room
+        if family == "constant":
+            return ConstantLoad(torque_Nm=m)
+        if family == "ramp":
+            sign = 1.0 if rng.random() < 0.5 else -1.0
+            ramp = 0.0 if rng.random() < 0.5 else float(rng.uniform(0.0, self.duration_s / 4))
+            return RampLoad(start_Nm=m - sign * a, end_Nm=m + sign * a,
+                            start_time_s=float(rng.uniform(0.0, self.duration_s / 2)), ramp_duration_s=ramp)
+        f = self._frequency(rng)
+        if family == "sawtooth":
+            return SawtoothLoad(low_Nm=m - a, high_Nm=m + a, frequency_Hz=f, rise_fraction=float(rng.uniform(0.5, 1.0)))
+        if family == "sine":
+            return SineLoad(mean_Nm=m, amplitude_Nm=a, frequency_Hz=f, phase_rad=float(rng.uniform(0, 2 * math.pi)))
+        if family == "square":
+            return SquareLoad(low_Nm=m - a, high_Nm=m + a, frequency_Hz=f, duty=float(rng.uniform(0.2, 0.8)))
+        if family == "harmonics":
+            k = np.arange(1, rng.integers(2, 5) + 1)
+            weights = (1.0 / k) / (1.0 / k).sum()
+            return HarmonicLoad.with_random_phases(rng, mean_Nm=m, fundamental_Hz=f,
+                                                   amplitudes_Nm=tuple(float(x) for x in a * weights))
+        if family == "random":
+            return RandomLoad(mean_Nm=m, deviation_Nm=a, bandwidth_Hz=f)
+        assert family == "digging", family  # load_families is validated against LOAD_KINDS
+        return DiggingLoad(low_Nm=m - a, high_Nm=m + a, frequency_Hz=f, rise_fraction=float(rng.uniform(0.6, 0.95)),
+                           variation=float(rng.uniform(0.0, 0.3)))
+
+    def _fault(self, rng: np.random.Generator):
+        kind = self.fault_kinds[rng.integers(len(self.fault_kinds))]
+        if kind == "wear":
+            return Wear(severity=float(rng.uniform(*self.wear_severity_range)))
+        wheel = self.fault_wheels[rng.integers(len(self.fault_wheels))]
+        gb = self.transmission.gearbox
+        tooth = int(rng.integers(gb.pinion_teeth if wheel == "pinion" else gb.wheel_teeth))
+        severity = float(rng.uniform(*self.severity_range))
+        if kind == "spall":
+            return ToothSpall(wheel=wheel, tooth=tooth, severity=severity, position=float(rng.uniform(0.1, 0.9)),
+                              width=float(rng.uniform(0.05, 0.3)))
+        cls = {"crack": ToothCrack, "breakage": ToothBreakage}[kind]
+        return cls(wheel=wheel, tooth=tooth, severity=severity)
+
+
+def _check_choices(owner: str, name: str, values: tuple, allowed: tuple, allow_empty: bool = False) -> None:
+    if not isinstance(values, tuple) or (not values and not allow_empty):
+        raise ValueError(f"{owner}.{name} = {values!r} must be a non-empty tuple of {allowed}")
+    for v in values:
+        if v not in allowed:
+            raise ValueError(f"{owner}.{name} contains {v!r}; allowed: {allowed}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"{owner}.{name} = {values!r} repeats an entry")
+
+
+def _check_pair(owner: str, name: str, pair: tuple, low: float, high: float, low_open: bool = False) -> None:
+    if not isinstance(pair, tuple) or len(pair) != 2:
+        raise ValueError(f"{owner}.{name} = {pair!r} must be a (low, high) pair")
+    check_range(owner, f"{name}[0]", pair[0], low, high, low_open=low_open)
+    check_range(owner, f"{name}[1]", pair[1], pair[0], high)
+
+
+def _union(ranges: tuple[tuple[float, float], ...]) -> list[tuple[float, float]]:
+    merged: list[tuple[float, float]] = []
+    for lo, hi in sorted(ranges):
+        if merged and lo <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(hi, merged[-1][1]))
+        elif hi > lo:
+            merged.append((lo, hi))
+    return merged
+

@@ -1,0 +1,224 @@
+"""Scenario: everything that decides one simulated run, as plain frozen data.
+
+A scenario round-trips exactly through JSON (``to_json`` / ``from_json``) and
+carries its own labels: the labels come from the scenario, never from the
+signal. Everything random in a run (a random load's path, sensor noise) is
+drawn from Generators seeded by ``Scenario.seed``, one independent stream per
+purpose, so the same scenario gives the same arrays in any process.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from gear_env.physics.decimate import FINAL_FACTOR
+from gear_env.physics.dynamics import modal_analysis
+from gear_env.physics.faults import Fault, ToothBreakage, ToothCrack, ToothSpall, Wear
+from gear_env.physics.loads import LoadProfile, SawtoothLoad
+from gear_env.physics.motor import LoadSide, MotorStallError, motor_torque_from_load
+from gear_env.physics.newmark import check_newmark_parameters, steps_per_output
+from gear_env.physics.params import Transmission, check_range
+from gear_env.serialize import Serializable
+
+__all__ = ["CHANNELS", "Channel", "MotorModel", "Scenario", "Sensor", "SolverSettings"]
+
+Channel = Literal["x1", "y1", "x2", "y2"]
+CHANNELS: tuple[Channel, ...] = get_args(Channel)
+"""Acceleration channels: pinion bearing block (1) and wheel bearing block (2), x or y."""
+
+Method = Literal["newmark", "exact"]
+
+MotorModel = Literal["quasi-static", "coupled"]
+"""How the motor speed and the mesh phase are obtained.
+
+``"quasi-static"`` (the paper): the speed is the motor's running speed for the
+instantaneous load, the mesh phase its integral; vibration does not act back.
+``"coupled"``: the motor torque follows the simulated motor-shaft speed and the
+mesh phase the simulated pinion rotation, so the train's inertia filters the
+load and torsional vibration feeds back into the mesh.
+"""
+
+
+@dataclass(frozen=True)
+class SolverSettings(Serializable):
+    """How the equations of motion are integrated.
+
+    Attributes:
+        method: ``"newmark"`` (implicit Newmark, compiled and batched) or
+            ``"exact"`` (exponential propagation split at every stiffness
+            switch: the reference, exact up to roundoff, one scenario at a
+            time, quasi-static motor only).
+        beta, gamma: Newmark parameters; the default average-acceleration
+            rule (1/4, 1/2) is unconditionally stable and adds no numerical
+            damping. Must satisfy gamma >= 1/2, beta >= (gamma + 1/2)^2 / 4.
+        max_frequency_error: accuracy criterion for the internal step: the
+            relative frequency error Newmark makes on the highest
+            eigenfrequency of the stiffest system (Kg = Kgmax) [-]. The step is
+            the largest with an integer number of steps per output sample
+            (a multiple of 4) that meets it.
+        warmup_s: simulated time before t = 0 whose start-up transient is
+            discarded [s].
+    """
+
+    method: Method = "newmark"
+    beta: float = 0.25
+    gamma: float = 0.5
+    max_frequency_error: float = 5e-5
+    warmup_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.method not in get_args(Method):
+            raise ValueError(f"SolverSettings.method = {self.method!r} must be one of {get_args(Method)}")
+        check_newmark_parameters(self.beta, self.gamma)
+        check_range("SolverSettings", "max_frequency_error", self.max_frequency_error, 0.0, 0.1, low_open=True)
+        check_range("SolverSettings", "warmup_s", self.warmup_s, 0.0)
+
+
+@dataclass(frozen=True)
+class Sensor(Serializable):
+    """What is measured, and how.
+
+    Attributes:
+        channels: bearing-block accelerations recorded, in this order (see ``CHANNELS``).
+        sample_rate_Hz: output sampling rate [Hz] (the signals are anti-alias
+            filtered to 0.4 of it before decimation).
+        snr_dB: additive white Gaussian noise, per channel, at this
+            signal-to-noise ratio 10 log10(mean(x^2) / sigma^2) [dB]; ``None``
+            records the clean signal.
+
+    A once-per-revolution tachometer on the pinion shaft is always recorded
+    (``Response.tacho_times_s``).
+    """
+
+    channels: tuple[Channel, ...] = CHANNELS
+    sample_rate_Hz: float = 20000.0
+    snr_dB: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.channels, tuple) or not self.channels:
+            raise ValueError(f"Sensor.channels = {self.channels!r} must be a non-empty tuple of {CHANNELS}")
+        for ch in self.channels:
+            if ch not in CHANNELS:
+                raise ValueError(f"Sensor.channels contains {ch!r}; allowed: {CHANNELS}")
+        if len(set(self.channels)) != len(self.channels):
+            raise ValueError(f"Sensor.channels = {self.channels!r} repeats a channel")
+        check_range("Sensor", "sample_rate_Hz", self.sample_rate_Hz, 0.0, low_open=True)
+        if self.snr_dB is not None:
+            check_range("Sensor", "snr_dB", self.snr_dB, -60.0, 200.0)
+
+
+@dataclass(frozen=True)
+class Scenario(Serializable):
+    """Everything that decides one simulated run.
+
+    Attributes:
+        transmission: motor and gear stage parameters.
+        load: the load profile T_L(t).
+        fault: a tooth fault, or ``None`` for a healthy gearbox.
+        sensor: channels, sampling rate, noise.
+        duration_s: length of the output signal [s].
+        seed: seeds the random load path and the sensor noise (>= 0).
+        load_side: where the load torque acts (see ``LoadSide``); ``"motor"``
+            is the paper-reproduction setting.
+        motor_model: ``"quasi-static"`` (the paper) or ``"coupled"`` (see ``MotorModel``).
+        solver: integration settings.
+    """
+
+    transmission: Transmission = Transmission()
+    load: LoadProfile = SawtoothLoad()
+    fault: Fault | None = None
+    sensor: Sensor = Sensor()
+    duration_s: float = 1.0
+    seed: int = 0
+    load_side: LoadSide = "motor"
+    motor_model: MotorModel = "quasi-static"
+    solver: SolverSettings = SolverSettings()
+
+    def __post_init__(self) -> None:
+        for name, kind in (("transmission", Transmission), ("sensor", Sensor), ("solver", SolverSettings),
+                           ("load", LoadProfile), ("fault", Fault | None)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"Scenario.{name} = {getattr(self, name)!r} must be a {kind}")
+        check_range("Scenario", "duration_s", self.duration_s, 0.0, low_open=True)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"Scenario.seed = {self.seed!r} must be an integer >= 0")
+        if self.load_side not in get_args(LoadSide):
+            raise ValueError(f"Scenario.load_side = {self.load_side!r} must be one of {get_args(LoadSide)}")
+        if self.motor_model not in get_args(MotorModel):
+            raise ValueError(f"Scenario.motor_model = {self.motor_model!r} must be one of {get_args(MotorModel)}")
+        if self.motor_model == "coupled" and self.solver.method != "newmark":
+            raise ValueError("Scenario.solver.method = 'exact' supports motor_model = 'quasi-static' only")
+        if self.num_samples < 2:
+            raise ValueError(
+                f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "
+                f"sensor.sample_rate_Hz = {self.sensor.sample_rate_Hz!r}"
+            )
+        if self.fault is not None:
+            self.fault.check(self.transmission.gearbox)
+        peak = float(motor_torque_from_load(self.load.peak_Nm, self.transmission.gearbox, self.load_side))
+        tb = self.transmission.motor.breakdown_torque_Nm
+        if peak > tb:
+            raise MotorStallError(
+                f"Scenario.load peaks at {self.load.peak_Nm:g} N m ({peak:g} N m at the motor with "
+                f"load_side = {self.load_side!r}), above the motor's breakdown torque {tb:g} N m: "
+                "the motor would stall"
+            )
+
+    @property
+    def num_samples(self) -> int:
+        """Number of output samples."""
+        return int(round(self.duration_s * self.sensor.sample_rate_Hz))
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Internal integration steps per output sample (a multiple of 4, from the accuracy criterion)."""
+        gb = self.transmission.gearbox
+        f_top = float(modal_analysis(gb, gb.mesh_stiffness_max_N_per_m).frequencies_Hz.max())
+        s = self.solver
+        r = steps_per_output(f_top, self.sensor.sample_rate_Hz, s.beta, s.gamma, s.max_frequency_error)
+        return FINAL_FACTOR * math.ceil(r / FINAL_FACTOR)
+
+    def generators(self) -> tuple[np.random.Generator, np.random.Generator]:
+        """Independent (load, noise) Generators from ``seed``: adding noise never changes the load path."""
+        load, noise = np.random.SeedSequence(self.seed).spawn(2)
+        return np.random.default_rng(load), np.random.default_rng(noise)
+
+    @property
+    def labels(self) -> dict[str, Any]:
+        """Ground truth for learning, from the scenario itself.
+
+        ``faulty`` is False for a healthy gearbox and for a fault of severity 0
+        (which changes nothing). ``fault_wheel``/``fault_tooth`` are ``"all"``/-1
+        for wear and ``"none"``/-1 when healthy.
+        """
+        f = self.fault
+        local = isinstance(f, ToothCrack | ToothSpall | ToothBreakage)
+        return {
+            "faulty": f is not None and f.severity > 0,
+            "fault_type": "healthy" if f is None else f.kind,
+            "fault_wheel": f.wheel if local else ("all" if isinstance(f, Wear) else "none"),
+            "fault_tooth": f.tooth if local else -1,
+            "severity": 0.0 if f is None else float(f.severity),
+            "load_family": self.load.kind,
+            "load_frequency_Hz": self.load.characteristic_frequency_Hz,
+            "load_peak_Nm": float(self.load.peak_Nm),
+        }
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """JSON text of the scenario; ``Scenario.from_json`` gives back an equal scenario."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> Scenario:
+        """Parse ``to_json`` output; malformed JSON or fields raise ``ValueError``."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise ValueError(f"scenario JSON is malformed: {err}") from None
+        return cls.from_dict(data)
+
