@@ -6,7 +6,9 @@ Measures, in one run:
 3. a naive Python/numpy Newmark loop in physical coordinates with numpy.linalg.solve per
    step (steps/s and the kernel's speed-up), checking that both give the same bearing
    accelerations to 1e-9 relative;
-4. end to end, ``simulate(Scenario(duration_s=1.0))`` with the default sawtooth load.
+4. end to end, ``simulate`` of 1 s of output: the paper's sawtooth, a healthy constant load,
+   a sampled scenario with a tooth fault and sensor noise (target: within 1.5x of the
+   healthy constant load), and the coupled motor mode.
 
 Run:  python benchmarks/simulator.py [--quick] [--json PATH]
 """
@@ -18,6 +20,7 @@ import json
 import os
 import platform
 import time
+from dataclasses import replace
 
 import numba
 import numpy as np
@@ -33,10 +36,10 @@ from gear_env.physics.dynamics import (
 )
 from gear_env.physics.newmark import newmark_batch
 from gear_env.physics.params import Gearbox
-from gear_env.simulate import Scenario, simulate
+from gear_env import ConstantLoad, Scenario, ScenarioSampler, Sensor, simulate
 
 BETA, GAMMA, TORQUE = 0.25, 0.5, 20.0
-TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0}
+TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0, "fault_noise": 1.5}
 
 
 def cpu_name() -> str:
@@ -141,20 +144,35 @@ def main() -> None:
     res["naive"] = {"steps": n_naive, "seconds": t_naive, "steps_per_s": n_naive / t_naive, "max_rel_diff": rel,
                     "speedup": res["single"]["steps_per_s"] / (n_naive / t_naive)}
 
-    # 4. End to end, default accuracy and sawtooth load (warm-up call compiles).
-    simulate(Scenario(duration_s=0.01))
-    scenario = Scenario(duration_s=e2e_s)
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        resp = simulate(scenario)
-        times.append(time.perf_counter() - t0)
-    t = min(times)
-    steps = resp.internal_rate_Hz * (e2e_s + scenario.solver.warmup_s)
-    res["end_to_end"] = {"duration_s": e2e_s, "seconds": t, "seconds_per_sim_s": t / e2e_s,
-                         "internal_rate_Hz": resp.internal_rate_Hz, "steps_per_s": steps / t}
+    # 4. End to end at the default accuracy: the paper's sawtooth, a healthy constant load, a sampled
+    # scenario with a fault and noise, and the coupled motor mode (warm-up calls compile).
+    sampler = ScenarioSampler(duration_s=e2e_s, fault_probability=1.0, fault_kinds=("crack", "spall", "breakage"))
+    faulty = sampler.sample(np.random.default_rng(0))  # a local tooth fault, 10-40 dB noise (sampler defaults)
+    cases = {
+        "sawtooth": Scenario(duration_s=e2e_s),
+        "constant": Scenario(load=ConstantLoad(), sensor=Sensor(channels=("y1",)), duration_s=e2e_s),
+        "sampled_fault_noise": faulty,
+        "coupled": Scenario(duration_s=e2e_s, motor_model="coupled"),
+    }
+    for case in cases.values():
+        simulate(replace(case, duration_s=0.01))
+    times = {name: [] for name in cases}
+    for _ in range(2):  # interleaved, best of two: the machine is shared
+        for name, case in cases.items():
+            t0 = time.perf_counter()
+            resp = simulate(case)
+            times[name].append(time.perf_counter() - t0)
+    res["end_to_end"] = {}
+    for name, case in cases.items():
+        t = min(times[name])
+        steps = resp.internal_rate_Hz * (e2e_s + case.solver.warmup_s)
+        res["end_to_end"][name] = {"duration_s": e2e_s, "seconds": t, "seconds_per_sim_s": t / e2e_s,
+                                   "internal_rate_Hz": resp.internal_rate_Hz, "steps_per_s": steps / t}
+    res["end_to_end"]["sampled_fault_noise"]["scenario"] = faulty.to_dict()
+    res["fault_noise_over_constant"] = (res["end_to_end"]["sampled_fault_noise"]["seconds"]
+                                        / res["end_to_end"]["constant"]["seconds"])
 
-    s, b, nv, e = res["single"], res["batch"], res["naive"], res["end_to_end"]
+    s, b, nv = res["single"], res["batch"], res["naive"]
     rows = [
         ("Kernel, 1 system", f"{s['steps_per_s'] / 1e6:.2f} M steps/s ({s['ns_per_step']:.1f} ns/step)",
          ">= 10 M steps/s", s["steps_per_s"] >= TARGETS["single"]),
@@ -163,9 +181,16 @@ def main() -> None:
         (f"Naive numpy loop, {n_naive:,} steps", f"{nv['steps_per_s'] / 1e3:.1f} k steps/s "
          f"(max rel. diff {rel:.1e})", "", None),
         ("Speed-up kernel / naive", f"{nv['speedup']:.0f}x", ">= 200x", nv["speedup"] >= TARGETS["speedup"]),
-        (f"simulate(), {e2e_s:g} s of output", f"{e['seconds_per_sim_s']:.3f} s per simulated s "
-         f"({e['internal_rate_Hz'] / 1e6:.2f} MHz internal, {e['steps_per_s'] / 1e6:.2f} M steps/s)", "", None),
     ]
+    labels = {"sawtooth": "paper sawtooth", "constant": "healthy, constant load",
+              "sampled_fault_noise": f"sampled, {faulty.fault.kind} + {faulty.sensor.snr_dB:.0f} dB noise, "
+              f"{faulty.load.kind} load", "coupled": "coupled motor, sawtooth"}
+    for name, e in res["end_to_end"].items():
+        rows.append((f"simulate(), {e2e_s:g} s of output, {labels[name]}",
+                     f"{e['seconds_per_sim_s']:.3f} s per simulated s ({e['internal_rate_Hz'] / 1e6:.2f} MHz "
+                     f"internal, {e['steps_per_s'] / 1e6:.2f} M steps/s)", "", None))
+    ratio = res["fault_noise_over_constant"]
+    rows.append(("Fault + noise / healthy constant", f"{ratio:.2f}x", "<= 1.5x", ratio <= TARGETS["fault_noise"]))
     print("| Measurement | Result | Target | Met |\n|---|---|---|---|")
     for name, value, target, ok in rows:
         print(f"| {name} | {value} | {target} | {'' if ok is None else ('yes' if ok else 'NO')} |")

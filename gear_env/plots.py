@@ -12,7 +12,15 @@ import numpy as np  # noqa: E402
 
 from gear_env.physics.params import Motor  # noqa: E402
 
-__all__ = ["bearing_acceleration", "load_and_speed", "mesh_stiffness", "motor_characteristic"]
+__all__ = [
+    "bearing_acceleration",
+    "coupled_vs_quasi_static",
+    "fault_stiffness",
+    "load_and_speed",
+    "load_profiles",
+    "mesh_stiffness",
+    "motor_characteristic",
+]
 
 
 def _save(fig: plt.Figure, path: Path) -> None:
@@ -93,4 +101,62 @@ def bearing_acceleration(resp_const, resp_saw, channel: str, path: Path) -> None
         for ax in axes[:, col]:
             ax.grid(alpha=0.3)
     fig.suptitle(f"Fig. {9 if block == 'pinion' else 10}: {block} bearing acceleration ({channel})")
+    _save(fig, path)
+
+
+def load_profiles(profiles: dict, duration_s: float, path: Path, seed: int = 0) -> None:
+    """One panel per load family over ``duration_s`` (random ones realized from ``seed``)."""
+    from gear_env.physics.loads import LOAD_KINDS
+
+    t = np.linspace(0.0, duration_s, 4001)
+    fig, axes = plt.subplots(4, 2, figsize=(10, 9), sharex=True)
+    for ax, (name, profile) in zip(axes.ravel(), profiles.items(), strict=True):
+        signal = profile.realize(np.random.default_rng(seed), 0.0, duration_s)
+        ax.plot(t, signal(t), lw=1.0)
+        ax.axhline(profile.peak_Nm, color="C3", ls=":", lw=0.8)
+        ax.set(ylabel="load [N m]", title=f"{LOAD_KINDS[name].__name__} ('{name}')")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set(xlabel="time [s]")
+    fig.suptitle("Load profiles (dotted: peak bound checked against the motor's breakdown torque)")
+    _save(fig, path)
+
+
+def fault_stiffness(gearbox, faults: dict, path: Path) -> None:
+    """Kg over the mesh cycles around the faulty tooth, healthy vs each fault model."""
+    from gear_env.physics.mesh import MeshStiffness
+
+    healthy = MeshStiffness.from_gearbox(gearbox)
+    phase = np.linspace(0.0, 8.0, 8001)
+    fig, axes = plt.subplots(len(faults), 1, figsize=(8, 1.9 * len(faults)), sharex=True)
+    for ax, (label, fault) in zip(axes, faults.items(), strict=True):
+        kg = MeshStiffness.from_gearbox(gearbox, [fault]).sample(phase)
+        ax.plot(phase, healthy.sample(phase) / 1e8, color="0.6", lw=2.5, label="healthy")
+        ax.plot(phase, kg / 1e8, "C3", lw=1.0, label=label)
+        ax.set(ylabel="Kg [1e8 N/m]", ylim=(-0.1, 2.7))
+        ax.legend(loc="lower right", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set(xlabel="mesh phase [mesh cycles] (the faulty tooth's pair is in contact for [3, 3 + c))")
+    fig.suptitle("Mesh stiffness with each fault model on tooth 3 (repeats once per revolution of its wheel)")
+    _save(fig, path)
+
+
+def coupled_vs_quasi_static(resp_q, resp_c, harmonic: int, path: Path) -> None:
+    """Speed and spectrum around a mesh harmonic: quasi-static (paper) vs coupled motor."""
+    fs = resp_q.scenario.sensor.sample_rate_Hz
+    n = min(resp_q.time_s.size, int(0.2 * fs))
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7))
+    band = (harmonic - 0.5) * resp_q.mean_mesh_frequency_Hz, (harmonic + 0.5) * resp_q.mean_mesh_frequency_Hz
+    top = 0.0
+    for resp, label in ((resp_q, "quasi-static (paper)"), (resp_c, "coupled motor")):
+        axes[0].plot(resp.time_s[:n], resp.speed_rpm[:n], lw=0.9, label=label)
+        f, spec = _spectrum(resp.channel("y1"), fs)
+        axes[1].plot(f, spec, lw=0.8, label=label)
+        top = max(top, spec[(f > band[0]) & (f < band[1])].max())
+    axes[0].set(xlabel="time [s]", ylabel="motor speed [rpm]", title="Motor speed, sawtooth 10 -> 31.5 N m, 15 Hz")
+    axes[1].set(xlim=band, ylim=(0, 1.1 * top), xlabel="frequency [Hz]",
+                ylabel="y1 amplitude [m/s^2]", title=f"Pinion bearing spectrum around {harmonic} x fgm")
+    for ax in axes:
+        ax.legend()
+        ax.grid(alpha=0.3)
     _save(fig, path)

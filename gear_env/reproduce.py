@@ -3,17 +3,28 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from gear_env import plots
 from gear_env.physics.dynamics import modal_analysis
-from gear_env.physics.loads import ConstantLoad, SawtoothLoad
+from gear_env.physics.faults import ToothBreakage, ToothCrack, ToothSpall, Wear
+from gear_env.physics.loads import (
+    ConstantLoad,
+    DiggingLoad,
+    HarmonicLoad,
+    RampLoad,
+    RandomLoad,
+    SawtoothLoad,
+    SineLoad,
+    SquareLoad,
+)
 from gear_env.physics.motor import motor_torque, starting_torque
 from gear_env.physics.params import Transmission
 from gear_env.scenario import CHANNELS, Scenario
-from gear_env.simulate import Response, simulate_batch
+from gear_env.simulate import Response, simulate, simulate_batch
 
 __all__ = ["PAPER", "amplitude_spectrum", "reproduce", "strongest_lines"]
 
@@ -27,6 +38,27 @@ PAPER = {
 }
 """Numbers as printed in the paper (Table 2, Section 3.1)."""
 
+
+EXAMPLE_LOADS = {
+    "constant": ConstantLoad(20.5),
+    "sawtooth": SawtoothLoad(),
+    "sine": SineLoad(mean_Nm=20.0, amplitude_Nm=6.0, frequency_Hz=5.0),
+    "square": SquareLoad(low_Nm=14.0, high_Nm=26.0, frequency_Hz=3.0, duty=0.3),
+    "harmonics": HarmonicLoad(mean_Nm=20.0, fundamental_Hz=3.0, amplitudes_Nm=(5.0, 2.5, 1.5), phases_rad=(0, 2, 4)),
+    "random": RandomLoad(mean_Nm=20.0, deviation_Nm=8.0, bandwidth_Hz=5.0),
+    "digging": DiggingLoad(low_Nm=10.0, high_Nm=28.0, frequency_Hz=4.0, rise_fraction=0.85, variation=0.3),
+    "ramp": RampLoad(start_Nm=10.0, end_Nm=25.0, start_time_s=0.3, ramp_duration_s=0.2),
+}
+"""One instance of each load family, for the load-profile figure."""
+
+EXAMPLE_FAULTS = {
+    "crack, severity 0.5": ToothCrack("pinion", 3, 0.5),
+    "spall, severity 0.8, position 0.3, width 0.3": ToothSpall("pinion", 3, 0.8, position=0.3, width=0.3),
+    "breakage, severity 0.5 (tip half gone)": ToothBreakage("pinion", 3, 0.5),
+    "breakage, severity 1 (tooth missing)": ToothBreakage("pinion", 3, 1.0),
+    "wear, severity 0.1 (all teeth)": Wear(0.1),
+}
+"""Each fault model on pinion tooth 3, for the mesh-stiffness figure."""
 
 def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     """One-sided amplitude spectrum with a Hann window (a tone of amplitude A reads A)."""
@@ -65,6 +97,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     sawtooth = Scenario(transmission=tr, load=SawtoothLoad(), duration_s=duration)
     constant = Scenario(transmission=tr, load=ConstantLoad(20.5), duration_s=duration)
     resp_const, resp_saw = simulate_batch([constant, sawtooth])
+    resp_coupled = simulate(replace(sawtooth, motor_model="coupled"))
 
     speeds = np.linspace(0.0, motor.synchronous_speed_rpm, 30001)
     torque = motor_torque(motor, speeds)
@@ -86,6 +119,10 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
         "sawtooth.max_speed_rpm": float(resp_saw.speed_rpm.max()),
         "sawtooth.mean_mesh_frequency_Hz": resp_saw.mean_mesh_frequency_Hz,
         "sawtooth.sidebands_around_3fgm": _sidebands(resp_saw, 3, sawtooth.load.frequency_Hz),
+        "coupled.mean_speed_rpm": float(resp_coupled.speed_rpm.mean()),
+        "coupled.min_speed_rpm": float(resp_coupled.speed_rpm.min()),
+        "coupled.max_speed_rpm": float(resp_coupled.speed_rpm.max()),
+        "coupled.mean_mesh_frequency_Hz": resp_coupled.mean_mesh_frequency_Hz,
         "constant.speed_rpm": float(resp_const.speed_rpm.mean()),
         "constant.mesh_frequency_Hz": fgm_const,
         "constant.strongest_lines_Hz": lines.tolist(),
@@ -105,5 +142,8 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     plots.mesh_stiffness(resp_saw, resp_const, out_dir / "fig08_mesh_stiffness.png")
     for channel, name in (("y1", "fig09_pinion_bearing.png"), ("y2", "fig10_wheel_bearing.png")):
         plots.bearing_acceleration(resp_const, resp_saw, channel, out_dir / name)
+    plots.coupled_vs_quasi_static(resp_saw, resp_coupled, 3, out_dir / "coupled_vs_quasi_static.png")
+    plots.load_profiles(EXAMPLE_LOADS, 1.0, out_dir / "load_profiles.png")
+    plots.fault_stiffness(tr.gearbox, EXAMPLE_FAULTS, out_dir / "fault_stiffness.png")
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

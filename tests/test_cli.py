@@ -24,3 +24,55 @@ def test_errors_are_one_line_not_a_traceback(tmp_path, capsys):
     assert main(["reproduce", "--out", str(target / "sub"), "--quick"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("gear-env: error:") and "Traceback" not in err
+
+
+def test_sample_then_simulate_round_trip(tmp_path, capsys):
+    import numpy as np
+    import pytest
+
+    from gear_env import Scenario, ScenarioSampler, simulate
+
+    assert main(["sample", "--n", "3", "--seed", "4", "--out", str(tmp_path / "a")]) == 0
+    assert main(["sample", "--n", "3", "--seed", "4", "--out", str(tmp_path / "b")]) == 0
+    files = sorted((tmp_path / "a").glob("scenario_*.json"))
+    assert [f.name for f in files] == ["scenario_00000.json", "scenario_00001.json", "scenario_00002.json"]
+    assert all(f.read_text() == (tmp_path / "b" / f.name).read_text() for f in files)
+    rng = np.random.default_rng(4)
+    assert Scenario.from_json(files[1].read_text()) == [ScenarioSampler().sample(rng) for _ in range(2)][1]
+
+    # A short scenario to simulate: shorten a sampled one.
+    sc = Scenario.from_json(files[0].read_text())
+    short = tmp_path / "short.json"
+    data = json.loads(sc.to_json())
+    data["duration_s"] = 0.02
+    data["solver"]["warmup_s"] = 0.01
+    short.write_text(json.dumps(data))
+    out = tmp_path / "run" / "r.npz"
+    assert main(["simulate", str(short), "--out", str(out)]) == 0
+    d = np.load(out)
+    expected = simulate(Scenario.from_json(short.read_text()))
+    np.testing.assert_array_equal(d["acceleration"], expected.acceleration)
+    np.testing.assert_array_equal(d["tacho_times_s"], expected.tacho_times_s)
+    assert Scenario.from_json(str(d["scenario_json"])) == expected.scenario
+    assert json.loads(str(d["labels_json"])) == expected.scenario.labels
+    assert list(d["channels"]) == list(expected.scenario.sensor.channels)
+    assert [p.name for p in out.parent.iterdir()] == ["r.npz"]  # no temporary file left behind
+    capsys.readouterr()
+
+    bad = tmp_path / "bad.json"
+    data["load"]["kind"] = "earthquake"
+    bad.write_text(json.dumps(data))
+    assert main(["simulate", str(bad), "--out", str(tmp_path / "x.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "Scenario.load.kind = 'earthquake' must be one of" in err and "Traceback" not in err
+    assert not (tmp_path / "x.npz").exists()
+    assert main(["sample", "--n", "0", "--seed", "1", "--out", str(tmp_path / "c")]) == 2
+    assert "--n = 0 must be >= 1" in capsys.readouterr().err
+    sampler = tmp_path / "sampler.json"
+    sampler.write_text(json.dumps({"load_families": ["sine"], "fault_probability": 2.0}))
+    assert main(["sample", "--n", "1", "--seed", "1", "--out", str(tmp_path / "d"), "--sampler", str(sampler)]) == 2
+    assert "ScenarioSampler.fault_probability = 2.0 is outside" in capsys.readouterr().err
+    for command in ("simulate", "sample"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert "examples:" in capsys.readouterr().out
