@@ -25,6 +25,7 @@ from dataclasses import replace
 import numba
 import numpy as np
 
+from gear_env import ConstantLoad, Scenario, ScenarioSampler, Sensor, simulate
 from gear_env.physics.dynamics import (
     BEARING_DOFS,
     ModalForm,
@@ -36,7 +37,6 @@ from gear_env.physics.dynamics import (
 )
 from gear_env.physics.newmark import newmark_batch
 from gear_env.physics.params import Gearbox
-from gear_env import ConstantLoad, Scenario, ScenarioSampler, Sensor, simulate
 
 BETA, GAMMA, TORQUE = 0.25, 0.5, 20.0
 TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0, "fault_noise": 1.5}

@@ -140,10 +140,12 @@ class Scenario(Serializable):
     solver: SolverSettings = SolverSettings()
 
     def __post_init__(self) -> None:
-        for name, kind in (("transmission", Transmission), ("sensor", Sensor), ("solver", SolverSettings),
-                           ("load", LoadProfile), ("fault", Fault | None)):
+        for name, kind, what in (("transmission", Transmission, "a Transmission"), ("sensor", Sensor, "a Sensor"),
+                                 ("solver", SolverSettings, "SolverSettings"),
+                                 ("load", LoadProfile, "a load profile (gear_env.physics.loads)"),
+                                 ("fault", Fault | None, "a tooth fault (gear_env.physics.faults) or None")):
             if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"Scenario.{name} = {getattr(self, name)!r} must be a {kind}")
+                raise ValueError(f"Scenario.{name} = {getattr(self, name)!r} must be {what}")
         check_range("Scenario", "duration_s", self.duration_s, 0.0, low_open=True)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"Scenario.seed = {self.seed!r} must be an integer >= 0")

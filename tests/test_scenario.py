@@ -63,6 +63,10 @@ def test_invalid_scenarios_and_sensors_name_the_field():
         Scenario(motor_model="rigid")
     with pytest.raises(ValueError, match=r"supports motor_model = 'quasi-static' only"):
         Scenario(motor_model="coupled", solver=SolverSettings(method="exact"))
+    with pytest.raises(ValueError, match=r"Scenario.load = 3 must be a load profile"):
+        Scenario(load=3)
+    with pytest.raises(ValueError, match=r"Scenario.fault = 'crack' must be a tooth fault"):
+        Scenario(fault="crack")
     with pytest.raises(ValueError, match=r"Sensor.channels contains 'z1'"):
         Sensor(channels=("z1",))
     with pytest.raises(ValueError, match=r"Sensor.snr_dB = inf must be finite"):

@@ -80,6 +80,22 @@ class _Deterministic(Serializable):
         return self
 
 
+class _LowHighCycle:
+    """Bounds and frequency of the cyclic profiles that swing between ``low_Nm`` and ``high_Nm``."""
+
+    @property
+    def peak_Nm(self) -> float:
+        return float(self.high_Nm)
+
+    @property
+    def minimum_Nm(self) -> float:
+        return float(self.low_Nm)
+
+    @property
+    def characteristic_frequency_Hz(self) -> float | None:
+        return float(self.frequency_Hz)
+
+
 @dataclass(frozen=True)
 class ConstantLoad(_Deterministic):
     """A steady torque.
@@ -111,7 +127,7 @@ class ConstantLoad(_Deterministic):
 
 
 @dataclass(frozen=True)
-class SawtoothLoad(_Deterministic):
+class SawtoothLoad(_LowHighCycle, _Deterministic):
     """A periodic ramp: rises from ``low`` to ``high``, then falls back.
 
     The rise takes ``rise_fraction`` of each period and the fall the rest;
@@ -144,18 +160,6 @@ class SawtoothLoad(_Deterministic):
         falling = (1.0 - x) / (1.0 - r) if r < 1.0 else rising
         shape = np.where(x < r, rising, falling)
         return self.low_Nm + (self.high_Nm - self.low_Nm) * shape
-
-    @property
-    def peak_Nm(self) -> float:
-        return float(self.high_Nm)
-
-    @property
-    def minimum_Nm(self) -> float:
-        return float(self.low_Nm)
-
-    @property
-    def characteristic_frequency_Hz(self) -> float | None:
-        return float(self.frequency_Hz)
 
 
 @dataclass(frozen=True)
@@ -199,7 +203,7 @@ class SineLoad(_Deterministic):
 
 
 @dataclass(frozen=True)
-class SquareLoad(_Deterministic):
+class SquareLoad(_LowHighCycle, _Deterministic):
     """A square wave: ``high`` during the first ``duty`` fraction of each period, ``low`` after.
 
     Attributes:
@@ -224,18 +228,6 @@ class SquareLoad(_Deterministic):
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         x = np.mod(np.asarray(t_s, dtype=float) * self.frequency_Hz, 1.0)
         return np.where(x < self.duty, float(self.high_Nm), float(self.low_Nm))
-
-    @property
-    def peak_Nm(self) -> float:
-        return float(self.high_Nm)
-
-    @property
-    def minimum_Nm(self) -> float:
-        return float(self.low_Nm)
-
-    @property
-    def characteristic_frequency_Hz(self) -> float | None:
-        return float(self.frequency_Hz)
 
 
 def _float_tuple(owner: str, name: str, values: Sequence[float], low: float = -math.inf) -> tuple[float, ...]:
@@ -423,7 +415,7 @@ class _DiggingPath:
 
 
 @dataclass(frozen=True)
-class DiggingLoad(Serializable):
+class DiggingLoad(_LowHighCycle, Serializable):
     """The bucket-wheel excavator cycle of the paper's field case (Section 3.4, Fig. 16b).
 
     Each period a bucket cuts: the torque rises slowly, as sin^2, over the
@@ -476,18 +468,6 @@ class DiggingLoad(Serializable):
         r = self.rise_fraction
         shape = np.where(x < r, np.sin(0.5 * np.pi * x / r) ** 2, np.cos(0.5 * np.pi * (x - r) / (1.0 - r)) ** 2)
         return self.low_Nm + (self.high_Nm - self.low_Nm) * height * shape
-
-    @property
-    def peak_Nm(self) -> float:
-        return float(self.high_Nm)
-
-    @property
-    def minimum_Nm(self) -> float:
-        return float(self.low_Nm)
-
-    @property
-    def characteristic_frequency_Hz(self) -> float | None:
-        return float(self.frequency_Hz)
 
 
 @dataclass(frozen=True)
