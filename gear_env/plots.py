@@ -20,6 +20,8 @@ __all__ = [
     "load_profiles",
     "mesh_stiffness",
     "motor_characteristic",
+    "swvd_zoom",
+    "time_frequency",
 ]
 
 
@@ -159,4 +161,35 @@ def coupled_vs_quasi_static(resp_q, resp_c, harmonic: int, path: Path) -> None:
     for ax in axes:
         ax.legend()
         ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def time_frequency(feat_const, feat_saw, name: str, unit: str, figures: str, path: Path) -> None:
+    """Figs. 11-14: a time-frequency map of y1, constant vs sawtooth load (same colour scale)."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
+    fig.suptitle(f"{figures}: {name} of the pinion bearing acceleration (y1)")
+    top = max(float(feat_const.values.max()), float(feat_saw.values.max()))
+    for ax, feat, label in ((axes[0], feat_const, "constant load 20.5 N m"), (axes[1], feat_saw, "sawtooth load")):
+        image = ax.imshow(feat.values, origin="lower", aspect="auto", extent=feat.extent(), vmin=top - 50, vmax=top,
+                          interpolation="nearest")
+        ax.set(xlabel="time [s]", ylabel="frequency [Hz]", title=label)
+    fig.colorbar(image, ax=axes, label=f"{name} [{unit}], top 50 dB")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def swvd_zoom(feature, line: np.ndarray, expected: np.ndarray, summary: dict, path: Path) -> None:
+    """Fig. 15: SWVD around 3 x fgm under the sawtooth, with its ridge and the harmonic expected from the speed."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    v = feature.values
+    db = 10.0 * np.log10(np.maximum(v, 1e-5 * v.max()))
+    ax.imshow(db, origin="lower", aspect="auto", extent=feature.extent(), vmin=db.max() - 40, vmax=db.max(),
+              interpolation="nearest")
+    t = feature.axes["time_s"]
+    ax.plot(t, expected, "w--", lw=1.0, label="3 x Z1 x speed / 60 (expected harmonic)")
+    ax.plot(t, line, "r.", ms=2, label="ridge: maximum in the band")
+    ax.set(xlabel="time [s]", ylabel="frequency [Hz]", xlim=(t[0], min(t[-1], t[0] + 0.34)),
+           title=f"Fig. 15: SWVD around 3 x fgm, sawtooth load (ridge on the harmonic "
+                 f"{100 * summary['swvd.ridge_on_expected_fraction']:.0f} % of the time)")
+    ax.legend(loc="upper right", fontsize=8)
     _save(fig, path)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from gear_env import plots
+from gear_env.features import STFT, Spectrum, WignerVille, ridge
 from gear_env.physics.dynamics import modal_analysis
 from gear_env.physics.faults import ToothBreakage, ToothCrack, ToothSpall, Wear
 from gear_env.physics.loads import (
@@ -60,11 +61,17 @@ EXAMPLE_FAULTS = {
 }
 """Each fault model on pinion tooth 3, for the mesh-stiffness figure."""
 
+STFT_SETTINGS = dict(window_length=512, hop=64, band_Hz=(0.0, 8000.0))
+"""Figs. 11-12: 39 Hz resolution, 3.2 ms hop."""
+
+SWVD_SETTINGS = dict(n_freqs=512, hop=39, lag_window_length=255, time_window_length=63, band_Hz=(0.0, 8000.0))
+"""Figs. 13-14: Hamming h of 255 and g of 63 samples, 512 x 512 points for 1 s at 20 kHz (19.5 Hz bins)."""
+
+
 def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided amplitude spectrum with a Hann window (a tone of amplitude A reads A)."""
-    w = np.hanning(x.size)
-    spec = np.abs(np.fft.rfft((x - x.mean()) * w)) * 2.0 / w.sum()
-    return np.fft.rfftfreq(x.size, 1.0 / fs), spec
+    """One-sided amplitude spectrum of the whole record, Hann window (a tone of amplitude A reads A)."""
+    feature = Spectrum(fs_Hz=fs, segment_length=x.size, scale="linear")(x)
+    return feature.axes["frequency_Hz"], feature.values.astype(float)
 
 
 def strongest_lines(freq: np.ndarray, spec: np.ndarray, count: int, min_Hz: float = 50.0) -> np.ndarray:
@@ -87,6 +94,39 @@ def _sidebands(resp: Response, harmonic: int, load_Hz: float) -> dict[str, float
     return {k: v / top for k, v in out.items()}
 
 
+def _swvd_ridge(resp: Response, harmonic: int) -> tuple[dict, object, np.ndarray, np.ndarray]:
+    """SWVD around harmonic x mean fgm (y1), its ridge, and the harmonic expected from the speed."""
+    fs = resp.scenario.sensor.sample_rate_Hz
+    fgm = resp.mean_mesh_frequency_Hz
+    band = (harmonic - 0.5) * fgm, (harmonic + 0.5) * fgm
+    settings = SWVD_SETTINGS | dict(n_freqs=1024, band_Hz=band)
+    feature = WignerVille(fs_Hz=fs, **settings)(resp.channel("y1"))
+    line = ridge(feature, band)
+    t = feature.axes["time_s"]
+    expected = harmonic * resp.scenario.transmission.gearbox.pinion_teeth * np.interp(t, resp.time_s,
+                                                                                      resp.speed_rpm) / 60.0
+    # Interior points only: near the ends the windows run off the record.
+    edge = (settings["lag_window_length"] + settings["time_window_length"]) / 2 / fs
+    inside = (t > t[0] + edge) & (t < t[-1] - edge)
+    spectrum = np.abs(np.fft.rfft(line[inside] - line[inside].mean()))
+    freq = np.fft.rfftfreq(int(inside.sum()), t[1] - t[0])
+    k = int(np.argmax(spectrum[1:])) + 1
+    bin_Hz = fs / (2 * settings["n_freqs"])
+    summary = {
+        "swvd.harmonic": harmonic,
+        "swvd.band_Hz": list(band),
+        "swvd.settings": {k: v for k, v in settings.items() if k != "band_Hz"},
+        "swvd.ridge_period_s": float(1.0 / freq[k]),
+        "swvd.ridge_min_Hz": float(line[inside].min()),
+        "swvd.ridge_max_Hz": float(line[inside].max()),
+        "swvd.ridge_percentiles_2_98_Hz": np.percentile(line[inside], [2, 98]).tolist(),
+        "swvd.expected_min_Hz": float(expected[inside].min()),
+        "swvd.expected_max_Hz": float(expected[inside].max()),
+        "swvd.ridge_on_expected_fraction": float(np.mean(np.abs(line - expected)[inside] <= 2 * bin_Hz)),
+    }
+    return summary, feature, line, expected
+
+
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     """Run the paper's two cases, write the figures and ``summary.json``."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -99,6 +139,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     resp_const, resp_saw = simulate_batch([constant, sawtooth])
     resp_coupled = simulate(replace(sawtooth, motor_model="coupled"))
 
+    ridge_summary, zoom, line, expected = _swvd_ridge(resp_saw, 3)
     speeds = np.linspace(0.0, motor.synchronous_speed_rpm, 30001)
     torque = motor_torque(motor, speeds)
     modes = modal_analysis(tr.gearbox)
@@ -134,6 +175,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
             name: dict(zip(CHANNELS, np.sqrt((r.acceleration**2).mean(1)).tolist(), strict=True))
             for name, r in (("constant", resp_const), ("sawtooth", resp_saw))
         },
+        **ridge_summary,
         "paper.eigenfrequencies_Hz": PAPER["eigenfrequencies_Hz"],
         "paper": PAPER,
     }
@@ -142,6 +184,13 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     plots.mesh_stiffness(resp_saw, resp_const, out_dir / "fig08_mesh_stiffness.png")
     for channel, name in (("y1", "fig09_pinion_bearing.png"), ("y2", "fig10_wheel_bearing.png")):
         plots.bearing_acceleration(resp_const, resp_saw, channel, out_dir / name)
+    stft = STFT(fs_Hz=constant.sensor.sample_rate_Hz, scale="dB", **STFT_SETTINGS)
+    plots.time_frequency(stft(resp_const.channel("y1")), stft(resp_saw.channel("y1")), "STFT", "dB", "Figs. 11-12",
+                         out_dir / "fig11_12_stft.png")
+    swvd = WignerVille(fs_Hz=constant.sensor.sample_rate_Hz, scale="dB", **SWVD_SETTINGS)
+    plots.time_frequency(swvd(resp_const.channel("y1")), swvd(resp_saw.channel("y1")), "SWVD", "dB", "Figs. 13-14",
+                         out_dir / "fig13_14_swvd.png")
+    plots.swvd_zoom(zoom, line, expected, summary, out_dir / "fig15_swvd_zoom_3fgm.png")
     plots.coupled_vs_quasi_static(resp_saw, resp_coupled, 3, out_dir / "coupled_vs_quasi_static.png")
     plots.load_profiles(EXAMPLE_LOADS, 1.0, out_dir / "load_profiles.png")
     plots.fault_stiffness(tr.gearbox, EXAMPLE_FAULTS, out_dir / "fault_stiffness.png")

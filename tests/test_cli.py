@@ -13,8 +13,13 @@ def test_reproduce_quick_writes_figures_and_summary(tmp_path, capsys):
     assert abs(summary["sawtooth.mean_speed_rpm"] - 1306) < 5
     assert len(summary["eigenfrequencies_Hz"]) == 8
     for name in ("fig05_motor_characteristic", "fig06_07_load_speed", "fig08_mesh_stiffness",
-                 "fig09_pinion_bearing", "fig10_wheel_bearing"):
+                 "fig09_pinion_bearing", "fig10_wheel_bearing", "fig11_12_stft", "fig13_14_swvd",
+                 "fig15_swvd_zoom_3fgm", "load_profiles", "fault_stiffness", "coupled_vs_quasi_static"):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    lo, hi = summary["swvd.band_Hz"]
+    assert lo <= summary["swvd.ridge_min_Hz"] <= summary["swvd.ridge_max_Hz"] <= hi
+    assert 0.04 < summary["swvd.ridge_period_s"] < 0.1  # 0.2 s (3 load periods) resolves 1/15 s only coarsely
+    assert 0.0 <= summary["swvd.ridge_on_expected_fraction"] <= 1.0
     assert "sawtooth.mean_speed_rpm" in capsys.readouterr().out
 
 

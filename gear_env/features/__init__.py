@@ -1,0 +1,32 @@
+"""Time-frequency and angle-domain features of vibration signals.
+
+Every extractor takes signals of any leading batch shape with time last and
+returns a ``Feature``: float32 values of fixed shape with their axes.
+
+- ``Spectrum``, ``EnvelopeSpectrum``: Welch amplitude spectra (``spectrum``).
+- ``STFT``: ``scipy.signal.ShortTimeFFT`` magnitude (``stft``).
+- ``WignerVille``: WVD, pseudo and smoothed pseudo WVD, numpy or torch (``wigner``).
+- ``OrderSpectrum``, ``SynchronousAverage``, ``order_track``: angle domain from a tachometer (``order``).
+- ``compact``, ``harmonic_band``: fixed small images for networks; ``ridge`` (``compact``).
+"""
+
+from gear_env.features.base import Feature
+from gear_env.features.compact import compact, harmonic_band, ridge
+from gear_env.features.order import OrderSpectrum, SynchronousAverage, order_track
+from gear_env.features.spectrum import EnvelopeSpectrum, Spectrum
+from gear_env.features.stft import STFT
+from gear_env.features.wigner import WignerVille
+
+__all__ = [
+    "STFT",
+    "EnvelopeSpectrum",
+    "Feature",
+    "OrderSpectrum",
+    "Spectrum",
+    "SynchronousAverage",
+    "WignerVille",
+    "compact",
+    "harmonic_band",
+    "order_track",
+    "ridge",
+]

@@ -1,0 +1,124 @@
+"""What every feature extractor shares: the result type and input/parameter checks.
+
+An extractor is a frozen dataclass with keyword-only parameters (validated at
+construction, like ``scipy.signal.ShortTimeFFT``) and a ``__call__`` that
+takes signals of any leading batch shape with time last and returns a
+``Feature``: a float32 array of fixed shape for a given signal length, with
+the values of each of its feature axes, so that observations, datasets and
+plots agree on what every entry means.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+import numpy as np
+
+from gear_env.physics.params import check_range
+
+__all__ = [
+    "Feature",
+    "Scale",
+    "as_signals",
+    "check_band",
+    "check_fs",
+    "check_odd_length",
+    "check_positive_int",
+    "check_scale",
+    "crop",
+    "to_scale",
+]
+
+Scale = Literal["linear", "dB"]
+"""Output scale of magnitude features: linear amplitude, or 20 log10(amplitude) (dB re 1 unit)."""
+
+
+@dataclass(frozen=True)
+class Feature:
+    """Values of a feature and its axes.
+
+    Attributes:
+        values: float32 array ``(*batch, *shape)``; ``shape`` has one entry per axis.
+        axes: the axes of the trailing dimensions, in order: name -> coordinate
+            values (e.g. ``{"frequency_Hz": f, "time_s": t}`` for a
+            time-frequency map, frequency first as in ``ShortTimeFFT``).
+    """
+
+    values: np.ndarray
+    axes: dict[str, np.ndarray]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The feature's own shape (without the batch dimensions)."""
+        return self.values.shape[self.values.ndim - len(self.axes):]
+
+    def extent(self) -> tuple[float, float, float, float]:
+        """(left, right, bottom, top) of a 2-D map for ``imshow(origin="lower")``: second axis across."""
+        if len(self.axes) != 2:
+            raise ValueError(f"extent() needs a 2-D feature; this one has axes {list(self.axes)}")
+        rows, cols = self.axes.values()
+        return float(cols[0]), float(cols[-1]), float(rows[0]), float(rows[-1])
+
+
+def as_signals(x: np.ndarray, name: str = "x", min_length: int = 2) -> np.ndarray:
+    """Validate signals (any leading shape, time last) and return them as float64."""
+    arr = np.asarray(x)
+    if arr.ndim == 0 or not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"{name} must be a real array with time on the last axis; got dtype {arr.dtype}, "
+                         f"shape {arr.shape}")
+    if arr.shape[-1] < min_length:
+        raise ValueError(f"{name} has {arr.shape[-1]} samples on its last axis; at least {min_length} are needed")
+    arr = arr.astype(np.float64, copy=False)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr
+
+
+def check_positive_int(owner: str, name: str, value: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{owner}.{name} = {value!r} must be a positive integer")
+
+
+def check_odd_length(owner: str, name: str, value: int) -> None:
+    check_positive_int(owner, name, value)
+    if value % 2 == 0:
+        raise ValueError(f"{owner}.{name} = {value!r} must be odd (a window centred on its middle sample)")
+
+
+def check_fs(owner: str, fs_Hz: float) -> None:
+    check_range(owner, "fs_Hz", fs_Hz, 0.0, low_open=True)
+
+
+def check_band(owner: str, name: str, band: tuple[float, float] | None, fs_Hz: float) -> None:
+    """A (low, high) frequency range inside [0, Nyquist]."""
+    if band is None:
+        return
+    if not isinstance(band, tuple) or len(band) != 2:
+        raise ValueError(f"{owner}.{name} = {band!r} must be a (low, high) pair in Hz or None")
+    nyquist = fs_Hz / 2.0
+    check_range(owner, f"{name}[0]", band[0], 0.0, nyquist)
+    check_range(owner, f"{name}[1]", band[1], band[0], nyquist, low_open=True)
+
+
+def crop(freq: np.ndarray, band: tuple[float, float] | None) -> slice:
+    """Slice of the frequency bins inside ``band`` (all when None)."""
+    if band is None:
+        return slice(None)
+    lo = int(np.searchsorted(freq, band[0] - 1e-9 * max(1.0, abs(band[0])), side="left"))
+    hi = int(np.searchsorted(freq, band[1] + 1e-9 * max(1.0, abs(band[1])), side="right"))
+    return slice(lo, max(hi, lo + 1))
+
+
+def check_scale(owner: str, scale: str) -> None:
+    if scale not in get_args(Scale):
+        raise ValueError(f"{owner}.scale = {scale!r} must be one of {get_args(Scale)}")
+
+
+def to_scale(amplitude: np.ndarray, scale: str) -> np.ndarray:
+    """Linear amplitude, or dB re 1 (floored at -300 dB so that zeros stay finite)."""
+    if scale == "dB":
+        return (20.0 * np.log10(np.maximum(np.abs(amplitude), 1e-15))).astype(np.float32)
+    return np.asarray(amplitude, dtype=np.float32)
+
+
