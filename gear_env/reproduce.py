@@ -108,8 +108,10 @@ def _swvd_ridge(resp: Response, harmonic: int) -> tuple[dict, object, np.ndarray
     # Interior points only: near the ends the windows run off the record.
     edge = (settings["lag_window_length"] + settings["time_window_length"]) / 2 / fs
     inside = (t > t[0] + edge) & (t < t[-1] - edge)
-    spectrum = np.abs(np.fft.rfft(line[inside] - line[inside].mean()))
-    freq = np.fft.rfftfreq(int(inside.sum()), t[1] - t[0])
+    # Period: the strongest line of the ridge's spectrum, zero-padded 16x to read it between bins.
+    n_fft = 16 * int(inside.sum())
+    spectrum = np.abs(np.fft.rfft(line[inside] - line[inside].mean(), n=n_fft))
+    freq = np.fft.rfftfreq(n_fft, t[1] - t[0])
     k = int(np.argmax(spectrum[1:])) + 1
     bin_Hz = fs / (2 * settings["n_freqs"])
     summary = {

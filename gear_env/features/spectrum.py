@@ -5,6 +5,10 @@ amplitude A whose frequency falls on a bin reads A at its peak (Welch with
 ``scaling="spectrum"`` gives A^2/2; the amplitude is sqrt(2 P)). Between bins
 the window's scalloping loss applies: up to 1.42 dB (15 %) for the default
 Hann window, below 0.01 dB for ``window="flattop"``.
+
+References: Welch, P. D. (1967), IEEE Trans. Audio Electroacoust. 15(2),
+70-73 (averaged periodograms); Randall, R. B. (2011), *Vibration-based
+Condition Monitoring*, Wiley, ch. 3 and 5 (envelope analysis of gear signals).
 """
 
 from __future__ import annotations
