@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
+from scipy import signal
 
 from gear_env.physics.params import check_range
 
@@ -26,6 +27,7 @@ __all__ = [
     "check_odd_length",
     "check_positive_int",
     "check_scale",
+    "check_window",
     "crop",
     "to_scale",
 ]
@@ -108,6 +110,14 @@ def crop(freq: np.ndarray, band: tuple[float, float] | None) -> slice:
     lo = int(np.searchsorted(freq, band[0] - 1e-9 * max(1.0, abs(band[0])), side="left"))
     hi = int(np.searchsorted(freq, band[1] + 1e-9 * max(1.0, abs(band[1])), side="right"))
     return slice(lo, max(hi, lo + 1))
+
+
+def check_window(owner: str, window: str, length: int) -> None:
+    """``window`` must be a ``scipy.signal.get_window`` name."""
+    try:
+        signal.get_window(window, length)
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"{owner}.window = {window!r} is not a scipy.signal window: {err}") from None
 
 
 def check_scale(owner: str, scale: str) -> None:

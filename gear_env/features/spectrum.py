@@ -26,6 +26,7 @@ from gear_env.features.base import (
     check_fs,
     check_positive_int,
     check_scale,
+    check_window,
     crop,
     to_scale,
 )
@@ -40,13 +41,6 @@ def _welch_amplitude(x: np.ndarray, fs_Hz: float, segment_length: int, overlap: 
     freq, power = signal.welch(x, fs=fs_Hz, window=window, nperseg=segment_length,
                                noverlap=int(round(overlap * segment_length)), scaling="spectrum", axis=-1)
     return freq, np.sqrt(2.0 * power)
-
-
-def _check_window(owner: str, window: str, length: int) -> None:
-    try:
-        signal.get_window(window, length)
-    except (ValueError, TypeError) as err:
-        raise ValueError(f"{owner}.window = {window!r} is not a scipy.signal window: {err}") from None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -82,7 +76,7 @@ class Spectrum:
         check_fs("Spectrum", self.fs_Hz)
         check_positive_int("Spectrum", "segment_length", self.segment_length)
         check_range("Spectrum", "overlap", self.overlap, 0.0, 1.0, high_open=True)
-        _check_window("Spectrum", self.window, self.segment_length)
+        check_window("Spectrum", self.window, self.segment_length)
         check_band("Spectrum", "band_Hz", self.band_Hz, self.fs_Hz)
         check_scale("Spectrum", self.scale)
 
@@ -137,7 +131,7 @@ class EnvelopeSpectrum:
         check_range(name, "max_frequency_Hz", self.max_frequency_Hz, 0.0, self.fs_Hz / 2, low_open=True)
         check_positive_int(name, "segment_length", self.segment_length)
         check_range(name, "overlap", self.overlap, 0.0, 1.0, high_open=True)
-        _check_window(name, self.window, self.segment_length)
+        check_window(name, self.window, self.segment_length)
         check_positive_int(name, "filter_order", self.filter_order)
         check_scale(name, self.scale)
 

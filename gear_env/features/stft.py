@@ -23,6 +23,7 @@ from gear_env.features.base import (
     check_fs,
     check_positive_int,
     check_scale,
+    check_window,
     crop,
     to_scale,
 )
@@ -63,10 +64,7 @@ class STFT:
         check_fs("STFT", self.fs_Hz)
         check_positive_int("STFT", "window_length", self.window_length)
         check_positive_int("STFT", "hop", self.hop)
-        try:
-            signal.get_window(self.window, self.window_length)
-        except (ValueError, TypeError) as err:
-            raise ValueError(f"STFT.window = {self.window!r} is not a scipy.signal window: {err}") from None
+        check_window("STFT", self.window, self.window_length)
         check_band("STFT", "band_Hz", self.band_Hz, self.fs_Hz)
         check_scale("STFT", self.scale)
 

@@ -42,6 +42,7 @@ from gear_env.features.base import (
     check_odd_length,
     check_positive_int,
     check_scale,
+    check_window,
     crop,
 )
 
@@ -115,10 +116,7 @@ class WignerVille:
             if self.lag_window_length is None:
                 raise ValueError(f"{name}.time_window_length = {self.time_window_length!r} needs a "
                                  "lag_window_length too (a smoothed pseudo WVD)")
-        try:
-            signal.get_window(self.window, 3, fftbins=False)
-        except (ValueError, TypeError) as err:
-            raise ValueError(f"{name}.window = {self.window!r} is not a scipy.signal window: {err}") from None
+        check_window(name, self.window, 3)
         check_band(name, "band_Hz", self.band_Hz, self.fs_Hz)
         check_scale(name, self.scale)
         if self.backend not in get_args(Backend):
