@@ -21,19 +21,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gear_env.physics.coupled import CoupledForm, coupled_batch, mesh_arrays, motor_array
+from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.decimate import Decimator
+from gear_env.physics.drive import drive_block, drive_phases, start_state
 from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.exact import exact_velocities
-from gear_env.physics.mesh import MeshStiffness, mesh_phase
+from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.physics.newmark import newmark_batch
 from gear_env.scenario import CHANNELS, Scenario
 
 __all__ = ["Response", "simulate", "simulate_batch"]
-
-_SIGNALS = ("load", "torque", "speed", "phase")
-
 
 @dataclass(frozen=True)
 class Response:
@@ -107,44 +105,61 @@ class _Timeline:
 
 
 class _Drive:
-    """Load, torque, quasi-static speed, phase and Kg of each scenario on the internal grid."""
+    """Load, torque, quasi-static speed, phase and Kg of each scenario on the internal grid.
+
+    Load, motor torque and quasi-static speed are evaluated at the drive nodes,
+    one per output sample period (internal index k x factor), and interpolated
+    linearly in between (``physics.drive``): they vary on the load's time
+    scale, not the mesh's, and a speed solve at every internal step cost more
+    than the integration. A load discontinuity (a sawtooth drop, a step) is
+    thereby spread over one sample period (50 us at 20 kHz).
+    """
 
     def __init__(self, scenarios: Sequence[Scenario], timeline: _Timeline):
         self.scenarios = scenarios
         self.timeline = timeline
         self.meshes = [MeshStiffness.from_gearbox(s.transmission.gearbox, [s.fault] if s.fault else [])
                        for s in scenarios]
-        start, end = -timeline.first_output * timeline.dt, (timeline.size - timeline.first_output) * timeline.dt
-        self.loads = [s.load.realize(s.generators()[0], start, end) for s in scenarios]
-        # Phase at index 0 such that the phase is 0 at t = 0 (index first_output).
-        warm = self.evaluate(np.arange(timeline.first_output + 1), np.zeros(len(scenarios)))
-        self.phase0 = -warm["phase"][:, -1]
+        self.mesh = mesh_arrays(self.meshes)
+        f = timeline.factor
+        nodes = timeline.size // f + 2  # node k at internal index k f; the last one past index size
+        t = (np.arange(nodes) * f - timeline.first_output) * timeline.dt
+        loads = [s.load.realize(s.generators()[0], t[0], t[-1]) for s in scenarios]
+        self.load = np.stack([load(t) for load in loads])
+        self.torque = np.stack([motor_torque_from_load(x, s.transmission.gearbox, s.load_side)
+                                for x, s in zip(self.load, scenarios, strict=True)])
+        self.speed = np.stack([running_speed(s.transmission.motor, x)
+                               for x, s in zip(self.torque, scenarios, strict=True)])
+        # Half step x mesh cycles per pinion revolution per minute: the trapezoid's factor.
+        self.half_dt_rate = np.array([0.5 * timeline.dt * s.transmission.gearbox.pinion_teeth / 60.0
+                                      for s in scenarios])
+        # Phase offset such that the phase is 0 at t = 0 (index first_output), bit for bit.
+        self.phase0 = -np.array([self.relative_phase(b, timeline.first_output + 1)[-1]
+                                 for b in range(len(scenarios))])
 
-    def torque(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Load and motor-referred load torque at the indices ``idx``, (B, len(idx)) each."""
-        t = (idx - self.timeline.first_output) * self.timeline.dt
-        load = np.stack([f(t) for f in self.loads])
-        referred = np.stack([motor_torque_from_load(x, s.transmission.gearbox, s.load_side)
-                             for x, s in zip(load, self.scenarios, strict=True)])
-        return load, referred
+    def relative_phase(self, b: int, count: int) -> np.ndarray:
+        """Phase of scenario b at indices 0 .. count - 1, starting from 0."""
+        out = np.empty(count)
+        drive_phases(self.speed[b], self.timeline.factor, self.half_dt_rate[b], 0, count, 0.0, out)
+        return out
 
-    def evaluate(self, idx: np.ndarray, phase_first: np.ndarray) -> dict[str, np.ndarray]:
-        """Quasi-static signals at the consecutive indices ``idx``; ``phase_first`` is the phase at idx[0]."""
-        load, torque = self.torque(idx)
-        speed = np.stack([running_speed(s.transmission.motor, x) for x, s in zip(torque, self.scenarios, strict=True)])
-        phase = np.stack([p0 + mesh_phase(n, self.timeline.dt, s.transmission.gearbox.pinion_teeth)
-                          for p0, n, s in zip(phase_first, speed, self.scenarios, strict=True)])
-        return {"load": load, "torque": torque, "speed": speed, "phase": phase}
+    def at(self, values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Node values (B, nodes) interpolated linearly to the internal indices ``idx``."""
+        k, r = np.divmod(idx, self.timeline.factor)
+        frac = r / self.timeline.factor
+        return values[:, k] + frac * (values[:, k + 1] - values[:, k])
 
-    def step_stiffness(self, phase: np.ndarray) -> np.ndarray:
-        """Kg averaged over each step's cell [i - 1/2, i + 1/2] for the inner points.
+    def evaluate(self, count: int) -> dict[str, np.ndarray]:
+        """Torque, speed and phase at the indices 0 .. count - 1."""
+        idx = np.arange(count)
+        phase = np.stack([self.relative_phase(b, count) + p0 for b, p0 in enumerate(self.phase0)])
+        return {"torque": self.at(self.torque, idx), "speed": self.at(self.speed, idx), "phase": phase}
 
-        ``phase`` holds indices i - 1 .. j + 1; the result covers i .. j.
-        Averaging (rather than sampling) Kg places a stiffness switch inside a
-        step at its exact fraction of the step.
-        """
-        half = 0.5 * (phase[:, 1:] + phase[:, :-1])
-        return np.stack([m.average(h[:-1], h[1:]) for m, h in zip(self.meshes, half, strict=True)])
+    def outputs(self) -> dict[str, np.ndarray]:
+        """Load, torque and speed at the output samples (the nodes from t = 0 on)."""
+        k0 = self.timeline.first_output // self.timeline.factor
+        pick = slice(k0, k0 + self.timeline.count)
+        return {"load": self.load[:, pick], "torque": self.torque[:, pick], "speed": self.speed[:, pick]}
 
 
 def simulate(scenario: Scenario) -> Response:
@@ -186,20 +201,22 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
             )
     timeline = _Timeline(ref)
     drive = _Drive(scenarios, timeline)
+    # The channels any scenario records, in CHANNELS order.
+    needed = sorted({CHANNELS.index(c) for s in scenarios for c in s.sensor.channels})
     if ref.solver.method == "exact":
-        acc, signals = _run_exact(drive)
+        acc, signals = _run_exact(drive, needed)
     elif ref.motor_model == "coupled":
-        acc, signals = _run_coupled(drive, block_steps)
+        acc, signals = _run_coupled(drive, needed, block_steps)
     else:
-        acc, signals = _run_newmark(drive, block_steps)
-    return [_response(s, drive.meshes[b], acc[b], {k: v[b] for k, v in signals.items()}, timeline)
+        acc, signals = _run_newmark(drive, needed, block_steps)
+    return [_response(s, drive.meshes[b], acc[b], needed, {k: v[b] for k, v in signals.items()}, timeline)
             for b, s in enumerate(scenarios)]
 
 
-def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, signals: dict[str, np.ndarray],
+def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, needed: list[int], signals: dict[str, np.ndarray],
               timeline: _Timeline) -> Response:
     time = np.arange(timeline.count) / timeline.fs
-    measured = acc[[CHANNELS.index(c) for c in s.sensor.channels]]
+    measured = acc[[needed.index(CHANNELS.index(c)) for c in s.sensor.channels]]
     if s.sensor.snr_dB is not None:
         sigma = np.sqrt((measured**2).mean(axis=1, keepdims=True) / 10.0 ** (s.sensor.snr_dB / 10.0))
         measured = measured + sigma * s.generators()[1].standard_normal(measured.shape)
@@ -228,12 +245,14 @@ def _revolution_times(time: np.ndarray, revolutions: np.ndarray) -> np.ndarray:
     return np.interp(k, revolutions, time)
 
 
-def _output_samples(values: dict[str, np.ndarray], idx: np.ndarray, timeline: _Timeline,
-                    store: dict[str, list[np.ndarray]]) -> None:
-    rel = idx - timeline.first_output
-    pick = (rel >= 0) & (rel % timeline.factor == 0) & (rel < timeline.count * timeline.factor)
-    for k in _SIGNALS:
-        store[k].append(values[k][:, pick])
+def _output_phase(phase: np.ndarray, idx: np.ndarray, timeline: _Timeline) -> np.ndarray:
+    """The entries of ``phase`` (at consecutive indices ``idx``) that fall on output samples."""
+    first = max(timeline.first_output, idx[0])
+    first += (-(first - timeline.first_output)) % timeline.factor
+    last = min(idx[-1], timeline.first_output + (timeline.count - 1) * timeline.factor)
+    if last < first:
+        return phase[:, :0]
+    return phase[:, first - idx[0]: last - idx[0] + 1: timeline.factor]
 
 
 def _blocks(size: int, batch: int, block_steps: int | None):
@@ -246,7 +265,7 @@ def _stack(objects, *names):
     return (np.stack([getattr(o, k) for o in objects]) for k in names)
 
 
-def _run_newmark(drive: _Drive, block_steps: int | None):
+def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     modal = [ModalForm.from_gearbox(s.transmission.gearbox) for s in scenarios]
     lam, c, u, g, rows = _stack(modal, "lam", "c", "u", "g", "bearing_rows")
@@ -255,7 +274,7 @@ def _run_newmark(drive: _Drive, block_steps: int | None):
 
     # Index 0: static equilibrium under the mean Kg, with the acceleration
     # consistent with the Kg of the first cell (its left half extrapolated).
-    first = drive.evaluate(np.arange(0, 2), drive.phase0)
+    first = drive.evaluate(2)
     p = first["phase"]
     kg0 = [m.average(p[b, 0] - 0.5 * (p[b, 1] - p[b, 0]), 0.5 * (p[b, 0] + p[b, 1]))
            for b, m in enumerate(drive.meshes)]
@@ -266,24 +285,27 @@ def _run_newmark(drive: _Drive, block_steps: int | None):
         state[b, 0] = eta
         state[b, 2] = m.g * torque - m.lam * eta - kg0[b] * m.u * (m.u @ eta)
     decimator = tl.decimator()
-    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[..., None])]
-    store: dict[str, list[np.ndarray]] = {k: [] for k in _SIGNALS}
-    phase_prev = p[:, 0]
+    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, needed, None])]
+    breaks, cum, values, nseg, period = drive.mesh
+    drive_state = np.stack([start_state(drive.speed[b], tl.factor, drive.half_dt_rate[b], drive.phase0[b],
+                                        breaks[b], cum[b], values[b], nseg[b], period[b]) for b in range(nb)])
+    phase = np.empty((nb, tl.count))
     beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
     for s, e in _blocks(tl.size, nb, block_steps):
-        idx = np.arange(s - 1, e + 1)
-        vals = drive.evaluate(idx, phase_prev)
-        kg = drive.step_stiffness(vals["phase"])
+        kg = np.empty((nb, e - s))
+        tm = np.empty((nb, e - s))
+        for b in range(nb):
+            drive_block(drive.speed[b], drive.torque[b], tl.factor, drive.half_dt_rate[b], drive.phase0[b], s,
+                        e - s, breaks[b], cum[b], values[b], nseg[b], period[b], tl.first_output, drive_state[b],
+                        kg[b], tm[b], phase[b])
         out = np.empty((nb, e - s, rows.shape[1]))
-        newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, vals["torque"][:, 1:-1].copy(), state, out)
-        outputs.append(decimator.push(np.swapaxes(out, 1, 2)))
-        _output_samples({k: vals[k][:, 1:-1] for k in store}, idx[1:-1], tl, store)
-        phase_prev = vals["phase"][:, -2]
-    acc = np.concatenate(outputs, axis=-1)
-    return acc, {k: np.concatenate(v, axis=-1) for k, v in store.items()}
+        newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, tm, state, out)
+        # Only the recorded channels go through the anti-alias filters.
+        outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
+    return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
 
 
-def _run_coupled(drive: _Drive, block_steps: int | None):
+def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     forms = [CoupledForm.from_gearbox(s.transmission.gearbox) for s in scenarios]
     lam, c, u, gm, gl, rows, speed_row, angle_row = _stack(
@@ -291,11 +313,10 @@ def _run_coupled(drive: _Drive, block_steps: int | None):
     cm = np.array([f.mesh_damping for f in forms])
     motor = np.stack([motor_array(s.transmission.motor) for s in scenarios])
     z1 = np.array([float(s.transmission.gearbox.pinion_teeth) for s in scenarios])
-    mesh = mesh_arrays(drive.meshes)
     nb = len(scenarios)
 
     # Index 0: the quasi-static state (running speed, static deflection under the mean Kg).
-    first = drive.evaluate(np.arange(0, 2), drive.phase0)
+    first = drive.evaluate(2)
     state = np.zeros((nb, 3, lam.shape[1]))
     for b, f in enumerate(forms):
         torque = first["torque"][b, 0]
@@ -305,27 +326,27 @@ def _run_coupled(drive: _Drive, block_steps: int | None):
         kg0 = drive.meshes[b].sample(first["phase"][b, 0])
         state[b, 2] = (f.g_motor + f.g_load) * torque - f.lam * eta - kg0 * f.u * (f.u @ eta)
     decimator = tl.decimator()
-    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[..., None])]
-    store: dict[str, list[np.ndarray]] = {k: [] for k in _SIGNALS}
+    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, needed, None])]
+    picked: dict[str, list[np.ndarray]] = {"speed": [], "phase": [], "torque": []}
     beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
     for s, e in _blocks(tl.size, nb, block_steps):
         idx = np.arange(s, e)
-        load, referred = drive.torque(idx)
         out = np.empty((nb, e - s, rows.shape[1]))
         aux = np.empty((nb, e - s, 4))
         coupled_batch(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, tl.dt, motor, z1,
-                      drive.phase0, *mesh, referred, state, out, aux)
-        outputs.append(decimator.push(np.swapaxes(out, 1, 2)))
-        vals = {"load": load, "speed": aux[..., 0], "phase": aux[..., 1], "torque": aux[..., 3]}
-        _output_samples(vals, idx, tl, store)
-    acc = np.concatenate(outputs, axis=-1)
-    return acc, {k: np.concatenate(v, axis=-1) for k, v in store.items()}
+                      drive.phase0, *drive.mesh, drive.at(drive.torque, idx), state, out, aux)
+        outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
+        for name, col in (("speed", 0), ("phase", 1), ("torque", 3)):
+            picked[name].append(_output_phase(aux[..., col], idx, tl))
+    signals = {k: np.concatenate(v, axis=-1) for k, v in picked.items()}
+    return np.concatenate(outputs, axis=-1), {"load": drive.outputs()["load"]} | signals
 
 
-def _run_exact(drive: _Drive):
+def _run_exact(drive: _Drive, needed: list[int]):
     tl, scenarios = drive.timeline, drive.scenarios
-    vals = drive.evaluate(np.arange(tl.size + 1), drive.phase0)
-    t = (np.arange(tl.size + 1) - tl.first_output) * tl.dt
+    idx = np.arange(tl.size + 1)
+    vals = drive.evaluate(tl.size + 1)
+    t = (idx - tl.first_output) * tl.dt
     acc = []
     for b, s in enumerate(scenarios):
         modal = ModalForm.from_gearbox(s.transmission.gearbox)
@@ -337,7 +358,5 @@ def _run_exact(drive: _Drive):
         v = exact_velocities(modal, mesh, mid(t), mid(vals["phase"][b]), mid(vals["torque"][b]), eta0)
         a = np.zeros((tl.size, v.shape[1]))
         a[1:] = np.diff(v[1:], axis=0)[: tl.size - 1] / tl.dt
-        acc.append(tl.decimator().push(a.T))
-    store: dict[str, list[np.ndarray]] = {k: [] for k in _SIGNALS}
-    _output_samples(vals, np.arange(tl.size + 1), tl, store)
-    return np.stack(acc), {k: np.concatenate(v, axis=-1) for k, v in store.items()}
+        acc.append(tl.decimator().push(a.T[needed]))
+    return np.stack(acc), drive.outputs() | {"phase": _output_phase(vals["phase"], idx, tl)}

@@ -5,9 +5,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gear_env import ConstantLoad, Gearbox, Scenario, SineLoad, SolverSettings, Transmission, simulate
-from gear_env.physics.coupled import CoupledForm, coupled_batch, mesh_arrays, motor_array
+from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.dynamics import damping_matrix, mass_matrix, rigid_body_mode, stiffness_matrix
-from gear_env.physics.mesh import MeshStiffness
+from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque, running_speed
 from gear_env.simulate import _Timeline
 
@@ -57,16 +57,19 @@ def test_coupled_mode_equals_solve_ivp_on_a_constant_mesh():
         q, v = y[:8], y[8:]
         force = np.zeros(8)
         force[2] = motor_torque(tr.motor, v[2] * 60 / (2 * np.pi))
-        force[7] = ratio * load(t)
+        force[7] = ratio * np.interp(t, t_nodes, load(t_nodes))  # the simulator's drive: linear between nodes
         return np.concatenate([v, minv @ (force - c @ v - k @ q)])
 
     # The run starts at the first internal index, before t = 0, in the quasi-static state.
     tl = _Timeline(s)
     t0 = -tl.first_output * tl.dt
+    t_nodes = t0 + np.arange(tl.size // tl.factor + 2) * tl.factor * tl.dt  # one drive node per output sample
     torque0 = float(load(np.array(t0)))
     w0 = float(running_speed(tr.motor, torque0)) * 2 * np.pi / 60
     y0 = np.concatenate([f.shapes @ f.static_deflection(2e8, torque0), phi0 * w0])
-    ref = solve_ivp(rhs, (t0, r.time_s[-1]), y0, method="DOP853", rtol=1e-10, atol=1e-14, t_eval=r.time_s)
+    # max_step: the load has a kink at every node, which the error control alone can step over.
+    ref = solve_ivp(rhs, (t0, r.time_s[-1]), y0, method="DOP853", rtol=1e-10, atol=1e-14, t_eval=r.time_s,
+                    max_step=tl.factor * tl.dt / 4)
     speed_ref = ref.y[8 + 2] * 60 / (2 * np.pi)
     assert np.ptp(speed_ref) > 20.0  # the load swings the speed: a real test of the feedback
     # Measured 5e-6 rpm (second order in the step: 1.1e-6 at max_frequency_error 1e-5); 10x margin.

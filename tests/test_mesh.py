@@ -3,7 +3,7 @@ import pytest
 
 from gear_env import Gearbox
 from gear_env.physics.faults import ToothCrack
-from gear_env.physics.mesh import MeshStiffness, mesh_phase
+from gear_env.physics.mesh import MeshStiffness
 
 
 def test_healthy_mesh_is_the_rectangular_wave():
@@ -25,14 +25,6 @@ def test_average_is_the_exact_integral():
     midpoints = [np.linspace(x, y, 400001)[:-1] + 0.5 * (y - x) / 400000 for x, y in zip(a, b, strict=True)]
     fine = [mesh.sample(m).mean() for m in midpoints]
     np.testing.assert_allclose(mesh.average(a, b), fine, rtol=1e-5)
-
-
-def test_phase_integrates_the_pinion_speed():
-    dt = 1e-5
-    t = np.arange(20001) * dt
-    speed = 1300 + 100 * np.sin(2 * np.pi * 15 * t)
-    exact = 20 / 60 * (1300 * t + 100 * (1 - np.cos(2 * np.pi * 15 * t)) / (2 * np.pi * 15))
-    np.testing.assert_allclose(mesh_phase(speed, dt, 20), exact, atol=1e-7)
 
 
 def test_tooth_modifiers_plug_in_per_tooth():

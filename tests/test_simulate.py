@@ -72,11 +72,9 @@ def test_batch_equals_single_and_block_size_does_not_matter():
     for b, s in enumerate(scen):
         single = simulate(s)
         np.testing.assert_array_equal(batch[b].acceleration, single.acceleration)
-        # Blocks restart the phase's running sum: roundoff of 1e-11 cycles, seen
-        # in the output at about 1e-9 of its peak.
-        peak = np.abs(single.acceleration).max()
-        np.testing.assert_allclose(small_blocks[b].acceleration, single.acceleration, rtol=0, atol=1e-7 * peak)
-        np.testing.assert_array_equal(small_blocks[b].speed_rpm, single.speed_rpm)
+        # The drive carries its running phase sum across blocks: bit for bit.
+        np.testing.assert_array_equal(small_blocks[b].acceleration, single.acceleration)
+        np.testing.assert_array_equal(small_blocks[b].mesh_phase, single.mesh_phase)
 
 
 CHILD = """

@@ -41,10 +41,10 @@ from gear_env.physics.dynamics import (
     rigid_body_mode,
     torque_direction,
 )
-from gear_env.physics.mesh import MeshStiffness
+from gear_env.physics.mesh import mesh_integral, mesh_segment
 from gear_env.physics.params import Gearbox, Motor
 
-__all__ = ["CoupledForm", "coupled_batch", "mesh_arrays", "motor_array"]
+__all__ = ["CoupledForm", "coupled_batch", "motor_array"]
 
 SLIP_RANGE = (-0.05, 1.0)
 """Slip is clipped to this range in the kernel: the characteristic (Eq. 2) is
@@ -129,23 +129,6 @@ def motor_array(motor: Motor) -> np.ndarray:
     return np.array([motor.synchronous_speed_rpm, motor.breakdown_torque_Nm, motor.breakdown_slip, motor.a, motor.b])
 
 
-def mesh_arrays(meshes: list[MeshStiffness]) -> tuple[np.ndarray, ...]:
-    """Padded (breaks, cumulative integral, values, segment counts, periods) for the kernel."""
-    size = max(len(m.values) for m in meshes)
-    breaks = np.zeros((len(meshes), size + 1))
-    cum = np.zeros((len(meshes), size + 1))
-    values = np.zeros((len(meshes), size))
-    for b, m in enumerate(meshes):
-        k = len(m.values)
-        breaks[b, : k + 1] = m.breaks
-        breaks[b, k + 1 :] = m.breaks[-1]
-        cum[b, : k + 1] = np.concatenate([[0.0], np.cumsum(np.diff(m.breaks) * m.values)])
-        values[b, :k] = m.values
-    counts = np.array([len(m.values) for m in meshes], dtype=np.int64)
-    periods = np.array([float(m.period) for m in meshes])
-    return breaks, cum, values, counts, periods
-
-
 @numba.njit(fastmath={"contract"})
 def _motor_torque(speed_rpm, motor):
     ns, tb, sb, a, b = motor[0], motor[1], motor[2], motor[3], motor[4]
@@ -153,20 +136,6 @@ def _motor_torque(speed_rpm, motor):
     if s == 0.0:
         return 0.0
     return tb / (1.0 + (sb - s) ** 2 * (a / s - b * s * s))
-
-
-@numba.njit(fastmath={"contract"})
-def _segment(phase, breaks, count, period):
-    turns = math.floor(phase / period)
-    rest = phase - turns * period
-    k = np.searchsorted(breaks[: count + 1], rest, side="right") - 1
-    return turns, rest, min(max(k, 0), count - 1)
-
-
-@numba.njit(fastmath={"contract"})
-def _integral(phase, breaks, cum, values, count, period):
-    turns, rest, k = _segment(phase, breaks, count, period)
-    return turns * cum[count] + cum[k] + values[k] * (rest - breaks[k])
 
 
 @numba.njit(fastmath={"contract"})
@@ -198,10 +167,10 @@ def _coupled_one(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma,
         width = predicted - phase
         lo = 0.5 * (phase + predicted)
         if width > 1e-12:
-            kg = (_integral(lo + width, breaks, cum, values, count, period)
-                  - _integral(lo, breaks, cum, values, count, period)) / width
+            kg = (mesh_integral(lo + width, breaks, cum, values, count, period)
+                  - mesh_integral(lo, breaks, cum, values, count, period)) / width
         else:
-            kg = values[_segment(predicted, breaks, count, period)[2]]
+            kg = values[mesh_segment(predicted, breaks, count, period)[2]]
         sq = 0.0
         sv = 0.0
         uy0 = 0.0

@@ -1,6 +1,7 @@
 """Mesh phase and the gearmesh stiffness Kg as a function of it (Section 2.3).
 
-The mesh phase phi counts mesh cycles: phi(t) = Z1 * integral(n_pinion/60 dt).
+The mesh phase phi counts mesh cycles: phi(t) = Z1 * integral(n_pinion/60 dt)
+(integrated on the internal grid by ``drive``).
 Kg is a function of phi, not of t, so a varying speed stretches and squeezes
 the stiffness wave (Fig. 4) and frequency-modulates the mesh.
 
@@ -22,24 +23,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba
 import numpy as np
 
 from gear_env.physics.params import Gearbox
 
-__all__ = ["MeshStiffness", "ToothModifier", "mesh_phase", "pair_profile"]
-
-
-def mesh_phase(pinion_speed_rpm: np.ndarray, dt_s: float, pinion_teeth: int) -> np.ndarray:
-    """Mesh phase [mesh cycles] at the grid points, 0 at the first point.
-
-    Trapezoidal integral of Z1 n/60 over a uniform grid of step ``dt_s``;
-    between grid points the phase is taken as linear (the simulator's
-    definition of the continuous phase).
-    """
-    rate = np.asarray(pinion_speed_rpm, dtype=float) * (pinion_teeth / 60.0)
-    phase = np.zeros(rate.shape)
-    np.cumsum(0.5 * dt_s * (rate[..., 1:] + rate[..., :-1]), axis=-1, out=phase[..., 1:])
-    return phase
+__all__ = [
+    "MeshStiffness",
+    "ToothModifier",
+    "mesh_arrays",
+    "mesh_integral",
+    "mesh_segment",
+    "pair_profile",
+]
 
 
 def pair_profile(gearbox: Gearbox) -> tuple[np.ndarray, np.ndarray]:
@@ -136,9 +132,10 @@ class MeshStiffness:
     def integral(self, phase: np.ndarray) -> np.ndarray:
         """Integral of Kg over phase from 0 to ``phase`` [N/m x cycles] (exact)."""
         phase = np.asarray(phase, dtype=float)
-        cum = self._cumulative()
-        turns, rest = np.divmod(phase, self.period)
-        return turns * cum[-1] + np.interp(rest, self.breaks, cum)
+        out = np.empty(phase.size)
+        _integrals(phase.ravel(), self.breaks, self._cumulative(), self.values, len(self.values),
+                   float(self.period), out)
+        return out.reshape(phase.shape)
 
     def sample(self, phase: np.ndarray) -> np.ndarray:
         """Kg [N/m] at the given phase values."""
@@ -162,3 +159,42 @@ def _piecewise(breaks: np.ndarray, values: np.ndarray, s: np.ndarray) -> np.ndar
     idx = np.searchsorted(breaks, s, side="right") - 1
     inside = (idx >= 0) & (idx < len(values))
     return np.where(inside, values[np.clip(idx, 0, len(values) - 1)], 0.0)
+
+
+def mesh_arrays(meshes: Sequence[MeshStiffness]) -> tuple[np.ndarray, ...]:
+    """Padded (breaks, cumulative integral, values, segment counts, periods) for the kernel."""
+    size = max(len(m.values) for m in meshes)
+    breaks = np.zeros((len(meshes), size + 1))
+    cum = np.zeros((len(meshes), size + 1))  # integral of Kg up to each break
+    values = np.zeros((len(meshes), size))
+    for b, m in enumerate(meshes):
+        k = len(m.values)
+        breaks[b, : k + 1] = m.breaks
+        breaks[b, k + 1 :] = m.breaks[-1]
+        cum[b, : k + 1] = m._cumulative()
+        values[b, :k] = m.values
+    counts = np.array([len(m.values) for m in meshes], dtype=np.int64)
+    periods = np.array([float(m.period) for m in meshes])
+    return breaks, cum, values, counts, periods
+
+
+@numba.njit(fastmath={"contract"})
+def mesh_segment(phase, breaks, count, period):
+    """(whole periods, phase within the period, segment index) of ``phase`` (compiled)."""
+    turns = math.floor(phase / period)
+    rest = phase - turns * period
+    k = np.searchsorted(breaks[: count + 1], rest, side="right") - 1
+    return turns, rest, min(max(k, 0), count - 1)
+
+
+@numba.njit(fastmath={"contract"})
+def mesh_integral(phase, breaks, cum, values, count, period):
+    """Integral of Kg from 0 to ``phase`` (compiled; arrays as ``mesh_arrays`` gives one mesh)."""
+    turns, rest, k = mesh_segment(phase, breaks, count, period)
+    return turns * cum[count] + cum[k] + values[k] * (rest - breaks[k])
+
+
+@numba.njit(fastmath={"contract"})
+def _integrals(phase, breaks, cum, values, count, period, out):
+    for i in range(phase.size):
+        out[i] = mesh_integral(phase[i], breaks, cum, values, count, period)
