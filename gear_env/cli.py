@@ -82,6 +82,48 @@ def _sample(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dataset_build(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from gear_env.data import build_dataset
+
+    bars = []
+
+    def progress(done: int, total: int) -> None:
+        if not bars:  # a resumed build starts part-way
+            bars.append(tqdm(total=total, initial=done, unit="sample", dynamic_ncols=True, desc=Path(args.recipe).stem))
+        bars[0].update(done - bars[0].n)
+
+    try:
+        store = build_dataset(args.recipe, args.out, workers=args.workers, scheduler=args.scheduler,
+                              overwrite=args.overwrite, progress=progress)
+    finally:
+        for bar in bars:
+            bar.close()
+    print(f"{store.path}: complete = {store.complete} ({store.manifest['splits']})")
+    return 0
+
+
+def _dataset_info(args: argparse.Namespace) -> int:
+    from gear_env.data import summary
+
+    info = summary(args.dataset)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    state = "complete" if info["complete"] else "INCOMPLETE (rerun the build command to resume it)"
+    print(f"{info['path']}: recipe {info['recipe']!r} ({info['recipe_sha256'][:12]}), {state}")
+    print("features: " + ", ".join(f"{k} {tuple(v)}" for k, v in info["features"].items()))
+    for split, s in info["splits"].items():
+        print(f"[{split}] {s['written']}/{s['size']} samples written ({s['missing_chunks']} chunks missing); "
+              f"healthy {s['healthy']}, faulty {s['faulty']}")
+        print(f"    fault types: {s['fault_types']}")
+        print(f"    load families: {s['load_families']}")
+        print(f"    load frequency [Hz] min/median/max: {s['load_frequency_Hz']}; "
+              f"severity of faults min/median/max: {s['severity']}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="gear-env",
@@ -131,6 +173,31 @@ def main(argv: list[str] | None = None) -> int:
     sam.add_argument("--out", required=True, help="output folder")
     sam.add_argument("--sampler", help="JSON file of ScenarioSampler fields to change from the defaults")
     sam.set_defaults(func=_sample)
+    data = sub.add_parser("dataset", help="build datasets from recipes and inspect them",
+                          description="Datasets: build a recipe into a Zarr store, or describe a built one.")
+    dsub = data.add_subparsers(dest="dataset_command", required=True)
+    build = dsub.add_parser(
+        "build",
+        help="build (or resume) a dataset from a TOML recipe",
+        formatter_class=raw,
+        description="Simulate the recipe's scenarios and store their features in a Zarr v3 store at DIR. "
+        "Chunks run in parallel (all cores by default, or on a Dask cluster with --scheduler); the "
+        "result is identical whatever the workers. Rerunning an interrupted build resumes it.",
+        epilog="examples:\n  gear-env dataset build datasets/quick.toml --out results/data/quick\n"
+        "  gear-env dataset build datasets/ood-load.toml --out /data/ood --workers 8\n"
+        "  gear-env dataset build datasets/ood-load.toml --out /shared/ood --scheduler tcp://10.0.0.5:8786",
+    )
+    build.add_argument("recipe", help="recipe TOML file (datasets/*.toml)")
+    build.add_argument("--out", required=True, help="dataset folder")
+    build.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    build.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
+    build.add_argument("--overwrite", action="store_true", help="replace a dataset built from another recipe")
+    build.set_defaults(func=_dataset_build)
+    info = dsub.add_parser("info", help="describe a dataset: sizes, balance, loads, severities, completeness",
+                           formatter_class=raw, epilog="example:\n  gear-env dataset info results/data/quick --json")
+    info.add_argument("dataset", help="dataset folder")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(func=_dataset_info)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

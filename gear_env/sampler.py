@@ -3,7 +3,8 @@
 One draw (``ScenarioSampler.sample(rng)``), in this order, all from the given
 ``numpy.random.Generator``:
 
-1. Load family: uniform over ``load_families``.
+1. Load family: uniform over ``load_families`` (or, when ``fixed_loads`` is set, one of
+   those profiles, uniformly, as it is: e.g. the paper's two cases).
 2. Mean load m ~ U(mean_torque_Nm); fluctuation amplitude A = U(0.2, 1) x the
    room left, min(max_peak_Nm - m, m - min_torque_Nm), so every load stays in
    [min_torque_Nm, max_peak_Nm] and never stalls the motor.
@@ -40,6 +41,7 @@ from gear_env.physics.loads import (
     ConstantLoad,
     DiggingLoad,
     HarmonicLoad,
+    LoadProfile,
     RampLoad,
     RandomLoad,
     SawtoothLoad,
@@ -65,6 +67,9 @@ class ScenarioSampler(Serializable):
         transmission: the machine (fixed for every draw).
         duration_s: signal length [s].
         load_families: load kinds to draw from (see ``LOAD_KINDS``).
+        fixed_loads: if not empty, the loads to draw from instead (uniformly),
+            each checked against the motor; the family and frequency fields
+            then do not apply.
         frequency_ranges_Hz: allowed (low, high) ranges of the load frequency [Hz].
         excluded_frequency_ranges_Hz: ranges removed from the allowed ones [Hz].
         mean_torque_Nm: (low, high) range of the mean load [N m].
@@ -83,6 +88,7 @@ class ScenarioSampler(Serializable):
     transmission: Transmission = Transmission()
     duration_s: float = 0.5
     load_families: tuple[str, ...] = tuple(LOAD_KINDS)
+    fixed_loads: tuple[LoadProfile, ...] = ()
     frequency_ranges_Hz: tuple[tuple[float, float], ...] = ((1.0, 40.0),)
     excluded_frequency_ranges_Hz: tuple[tuple[float, float], ...] = ()
     mean_torque_Nm: tuple[float, float] = (8.0, 24.0)
@@ -123,7 +129,12 @@ class ScenarioSampler(Serializable):
         _check_pair(name, "wear_severity_range", self.wear_severity_range, 0.0, 1.0, low_open=True)
         if self.snr_dB_range is not None:
             _check_pair(name, "snr_dB_range", self.snr_dB_range, -60.0, 200.0)
-        timed = [f for f in self.load_families if f not in UNTIMED_FAMILIES]
+        if not isinstance(self.fixed_loads, tuple) or not all(isinstance(x, LoadProfile) for x in self.fixed_loads):
+            raise ValueError(f"{name}.fixed_loads = {self.fixed_loads!r} must be a tuple of load profiles")
+        for load in self.fixed_loads:  # the Scenario checks it against the motor
+            Scenario(transmission=self.transmission, load=load, load_side=self.load_side, duration_s=self.duration_s,
+                     sensor=self._sensor(None), solver=self.solver)
+        timed = [f for f in self.load_families if f not in UNTIMED_FAMILIES and not self.fixed_loads]
         if timed and not self.allowed_frequency_ranges_Hz:
             raise ValueError(
                 f"{name}: frequency_ranges_Hz = {self.frequency_ranges_Hz!r} minus excluded_frequency_ranges_Hz = "
@@ -146,8 +157,10 @@ class ScenarioSampler(Serializable):
         """One scenario drawn from ``rng``."""
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng = {rng!r} must be a numpy.random.Generator (np.random.default_rng(seed))")
-        family = self.load_families[rng.integers(len(self.load_families))]
-        load = self._load(family, rng)
+        if self.fixed_loads:
+            load = self.fixed_loads[rng.integers(len(self.fixed_loads))]
+        else:
+            load = self._load(self.load_families[rng.integers(len(self.load_families))], rng)
         fault = self._fault(rng) if rng.random() < self.fault_probability else None
         snr = None if self.snr_dB_range is None else float(rng.uniform(*self.snr_dB_range))
         return Scenario(

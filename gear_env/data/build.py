@@ -1,0 +1,134 @@
+"""Building a dataset: chunks computed in parallel (locally or on Dask), written to a Zarr store.
+
+Each chunk (``chunk_size`` consecutive samples of a split) is drawn from a
+Generator seeded by the recipe seed, the split and the chunk index only, then
+simulated as one batch and turned into features: the data are identical
+whatever the number of workers, the scheduler or the order chunks finish in.
+Workers compute; this process writes (so a remote cluster needs no shared
+file system). A chunk counts as written only once its flag in the store is
+set, after its arrays (Zarr writes each file atomically): an interrupted build
+resumes with the chunks not flagged and rewrites any it had begun.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from gear_env.data.recipe import ANGLE_KINDS, load_recipe, parse_recipe
+from gear_env.data.store import Store
+from gear_env.simulate import simulate_batch
+
+__all__ = ["build_dataset", "compute_chunk"]
+
+
+def compute_chunk(recipe_text: str, split: str, chunk: int) -> dict[str, np.ndarray | list]:
+    """All arrays of one chunk (a top-level function: it travels to worker processes)."""
+    recipe = parse_recipe(recipe_text)
+    spec = recipe.splits[split]
+    start = chunk * recipe.chunk_size
+    count = min(recipe.chunk_size, spec.size - start)
+    rng = np.random.default_rng(recipe.chunk_seed(split, chunk))
+    scenarios = [spec.sampler.sample(rng) for _ in range(count)]
+    responses = simulate_batch(scenarios)
+    signals = np.stack([r.acceleration for r in responses])
+    out: dict[str, np.ndarray | list] = {
+        "scenario": [s.to_json(indent=None) for s in scenarios],
+        "labels": [s.labels for s in scenarios],
+    }
+    if recipe.store_signals:
+        out["signals"] = signals.astype(np.float32)
+    fs = spec.sampler.sample_rate_Hz
+    for name, extractor in recipe.features.items():
+        if recipe.feature_params[name]["kind"] in ANGLE_KINDS:
+            values = np.stack([extractor(r.acceleration, fs, r.tacho_times_s).values for r in responses])
+        else:
+            values = extractor(signals).values
+        out[f"features/{name}"] = values
+    return out
+
+
+def _init_worker() -> None:
+    # One numba thread per worker process: the processes already use the cores.
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def build_dataset(recipe_path: str | Path, out: str | Path, *, workers: int | None = None,
+                  scheduler: str | None = None, overwrite: bool = False,
+                  progress: Callable[[int, int], None] | None = None) -> Store:
+    """Build (or resume) the dataset of a recipe into ``out``.
+
+    Args:
+        recipe_path: the TOML recipe.
+        out: the dataset folder (a Zarr v3 store).
+        workers: local worker processes (default: all cores; 1 runs in this process).
+        scheduler: address of a ``dask.distributed`` scheduler; the chunks then run on that cluster.
+        overwrite: replace a dataset at ``out`` built from a different recipe.
+        progress: called with (samples done, samples total) after each chunk.
+    """
+    recipe = load_recipe(recipe_path)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"--workers = {workers!r} must be an integer >= 1")
+    store = Store.create_or_resume(Path(out), recipe, overwrite=overwrite)
+    todo = [(split, c) for split in recipe.splits for c in range(recipe.chunks(split)) if not store.has_chunk(split, c)]
+    total = sum(s.size for s in recipe.splits.values())
+    done = total - sum(store.chunk_length(split, c) for split, c in todo)
+    if progress:
+        progress(done, total)
+    if todo:
+        with _executor(workers, scheduler) as pool:
+            futures = {pool.submit(compute_chunk, recipe.text, split, c): (split, c) for split, c in todo}
+            for future in cf.as_completed(futures):
+                split, c = futures[future]
+                store.write_chunk(split, c, future.result())
+                done += store.chunk_length(split, c)
+                if progress:
+                    progress(done, total)
+    store.mark_complete()
+    return store
+
+
+class _InProcess(cf.Executor):
+    """The one-worker executor: runs each task when submitted, in this process."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future: cf.Future = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as err:  # noqa: BLE001 - handed to the caller through the future
+            future.set_exception(err)
+        return future
+
+
+def _executor(workers: int | None, scheduler: str | None) -> cf.Executor:
+    if scheduler is not None:
+        from distributed import Client
+
+        return _DaskExecutor(Client(scheduler))
+    n = workers or os.cpu_count() or 1
+    if n == 1:
+        return _InProcess()
+    # spawn: numba's threads and fork do not mix; each worker compiles the kernels once.
+    return cf.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
+
+
+class _DaskExecutor(cf.Executor):
+    """``Client.get_executor`` with the client closed on exit."""
+
+    def __init__(self, client):
+        self.client = client
+        self.executor = client.get_executor(pure=False)
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self.executor.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self.executor.shutdown(wait=wait)
+        self.client.close()

@@ -1,0 +1,193 @@
+"""Dataset recipes: what to sample, how much of it, and which features to store.
+
+A recipe is a TOML file (``datasets/*.toml``)::
+
+    name = "quick"
+    seed = 0
+    chunk_size = 16          # samples per chunk: the unit of work, of seeding and of an atomic write
+    store_signals = true     # also store the raw sensor signals
+
+    [sampler]                # ScenarioSampler fields; anything left out keeps its default
+    duration_s = 0.25
+    [sampler.solver]
+    max_frequency_error = 3e-4
+
+    [splits.train]
+    size = 64
+    [splits.test]
+    size = 32
+    sampler = { frequency_ranges_Hz = [[8.0, 16.0]] }   # replaces these sampler fields for this split
+
+    [features.swvd]
+    kind = "swvd"            # one of FEATURE_KINDS; the rest are the extractor's parameters
+    n_freqs = 256
+
+Every error names the file and the key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gear_env.features import STFT, EnvelopeSpectrum, OrderSpectrum, Spectrum, SynchronousAverage, WignerVille
+from gear_env.sampler import ScenarioSampler
+from gear_env.serialize import from_dict
+
+__all__ = ["ANGLE_KINDS", "FEATURE_KINDS", "Recipe", "RecipeError", "Split", "load_recipe", "parse_recipe"]
+
+FEATURE_KINDS: dict[str, type] = {
+    "spectrum": Spectrum,
+    "envelope": EnvelopeSpectrum,
+    "stft": STFT,
+    "swvd": WignerVille,
+    "order": OrderSpectrum,
+    "tsa": SynchronousAverage,
+}
+"""Feature kinds a recipe may store, and the extractor each builds."""
+ANGLE_KINDS = ("order", "tsa")
+"""Kinds computed from the tachometer (angle domain); the others get ``fs_Hz`` from the sampler."""
+
+_TOP_KEYS = ("name", "description", "seed", "chunk_size", "store_signals", "sampler", "splits", "features")
+
+
+class RecipeError(ValueError):
+    """A recipe that cannot be built: the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Split:
+    """One split: how many samples, drawn from which sampler."""
+
+    size: int
+    sampler: ScenarioSampler
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A parsed, validated recipe (see the module docstring for the file format).
+
+    Attributes:
+        name, description: free text.
+        seed: root of every chunk's seed (``chunk_seed``).
+        chunk_size: samples per chunk.
+        store_signals: whether the raw signals are stored.
+        splits: split name -> ``Split``, in file order.
+        features: feature name -> extractor (time-domain ones built with the
+            sampler's sampling rate; angle-domain ones take the tachometer).
+        text: the file's text; ``sha256`` its hash (the dataset's identity).
+    """
+
+    name: str
+    description: str
+    seed: int
+    chunk_size: int
+    store_signals: bool
+    splits: dict[str, Split]
+    features: dict[str, Any]
+    feature_params: dict[str, dict]
+    text: str
+    sha256: str
+
+    def chunks(self, split: str) -> int:
+        """Number of chunks of a split (the last may be short)."""
+        return -(-self.splits[split].size // self.chunk_size)
+
+    def chunk_seed(self, split: str, chunk: int) -> np.random.SeedSequence:
+        """Seed of one chunk: from the recipe seed, the split's position and the chunk index only,
+        so that the data do not depend on how many workers build them or in which order."""
+        return np.random.SeedSequence([self.seed, list(self.splits).index(split), chunk])
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Read and validate a recipe file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise RecipeError(f"{path}: cannot read the recipe: {err.strerror or err}") from None
+    return parse_recipe(text, str(path))
+
+
+def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
+    """Validate recipe text; ``where`` names it in errors."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise RecipeError(f"{where}: not valid TOML: {err}") from None
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise RecipeError(f"{where}: unknown key {key!r}; allowed: {', '.join(_TOP_KEYS)}")
+    for key in ("name", "seed", "splits", "features"):
+        if key not in data:
+            raise RecipeError(f"{where}: missing key {key!r}")
+    name = _typed(where, "name", data["name"], str)
+    description = _typed(where, "description", data.get("description", ""), str)
+    seed = _typed(where, "seed", data["seed"], int)
+    if seed < 0:
+        raise RecipeError(f"{where}: seed = {seed} must be >= 0")
+    chunk_size = _typed(where, "chunk_size", data.get("chunk_size", 16), int)
+    if chunk_size < 1:
+        raise RecipeError(f"{where}: chunk_size = {chunk_size} must be >= 1")
+    store_signals = _typed(where, "store_signals", data.get("store_signals", False), bool)
+    base = _typed(where, "sampler", data.get("sampler", {}), dict)
+    splits = {}
+    for split, spec in _typed(where, "splits", data["splits"], dict).items():
+        spec = _typed(where, f"splits.{split}", spec, dict)
+        for key in spec:
+            if key not in ("size", "sampler"):
+                raise RecipeError(f"{where}: unknown key 'splits.{split}.{key}'; allowed: size, sampler")
+        if "size" not in spec:
+            raise RecipeError(f"{where}: missing key 'splits.{split}.size'")
+        size = _typed(where, f"splits.{split}.size", spec["size"], int)
+        if size < 1:
+            raise RecipeError(f"{where}: splits.{split}.size = {size} must be >= 1")
+        overrides = _typed(where, f"splits.{split}.sampler", spec.get("sampler", {}), dict)
+        key = f"splits.{split}.sampler" if overrides else "sampler"
+        try:
+            sampler = from_dict(ScenarioSampler, base | overrides, "ScenarioSampler")
+        except ValueError as err:
+            raise RecipeError(f"{where}: [{key}] {err}") from None
+        splits[split] = Split(size=size, sampler=sampler)
+    if not splits:
+        raise RecipeError(f"{where}: splits is empty: at least one split is needed")
+    rates = {s.sampler.sample_rate_Hz for s in splits.values()}
+    durations = {s.sampler.duration_s for s in splits.values()}
+    if len(rates) > 1 or len(durations) > 1:
+        raise RecipeError(f"{where}: every split must share sampler.sample_rate_Hz and sampler.duration_s "
+                          f"(features of one shape); got {sorted(rates)} Hz and {sorted(durations)} s")
+    fs = rates.pop()
+    features, params = {}, {}
+    for fname, spec in _typed(where, "features", data["features"], dict).items():
+        spec = dict(_typed(where, f"features.{fname}", spec, dict))
+        kind = spec.pop("kind", None)
+        if kind not in FEATURE_KINDS:
+            raise RecipeError(f"{where}: features.{fname}.kind = {kind!r} must be one of {list(FEATURE_KINDS)}")
+        cls = FEATURE_KINDS[kind]
+        if "fs_Hz" in spec:
+            raise RecipeError(f"{where}: features.{fname}.fs_Hz is set by sampler.sample_rate_Hz; remove it")
+        args = spec if kind in ANGLE_KINDS else {"fs_Hz": fs} | spec
+        if kind in ANGLE_KINDS and "revolutions" not in spec:
+            raise RecipeError(f"{where}: features.{fname}.revolutions is required for kind {kind!r} "
+                              "(it fixes the feature's shape)")
+        try:
+            features[fname] = from_dict(cls, args, cls.__name__)
+        except (ValueError, TypeError) as err:
+            raise RecipeError(f"{where}: [features.{fname}] {err}") from None
+        params[fname] = {"kind": kind} | args
+    if not features and not store_signals:
+        raise RecipeError(f"{where}: features is empty and store_signals is false: nothing to store")
+    return Recipe(name=name, description=description, seed=seed, chunk_size=chunk_size,
+                  store_signals=store_signals, splits=splits, features=features, feature_params=params,
+                  text=text, sha256=hashlib.sha256(text.encode()).hexdigest())
+
+
+def _typed(where: str, key: str, value: Any, kind: type) -> Any:
+    if kind is int and isinstance(value, bool) or not isinstance(value, kind):
+        raise RecipeError(f"{where}: {key} = {value!r} must be of type {kind.__name__}")
+    return value

@@ -1,0 +1,209 @@
+"""The on-disk dataset: a Zarr v3 store, one group per split.
+
+Layout (``DIR`` is the store)::
+
+    DIR/zarr.json                        root attrs["manifest"]: package version, recipe text and
+                                         sha256, seed, feature parameters, shapes, creation time,
+                                         complete (true only when every chunk is written)
+    DIR/axes/<feature>/<axis>            coordinate values of each feature axis (shared by splits)
+    DIR/<split>/features/<feature>       float32 (n, channels, *shape), chunks of chunk_size samples
+    DIR/<split>/signals                  float32 (n, channels, samples), if the recipe stores them
+    DIR/<split>/labels/<field>           one array per label (see ``LABEL_FIELDS``)
+    DIR/<split>/scenario                 the full scenario JSON of each sample
+    DIR/<split>/written                  bool per build chunk, set once the chunk is completely written
+                                         (one Zarr chunk each: written atomically by Zarr's local store)
+
+A chunk of the build is exactly one Zarr chunk of every array along the
+sample axis, so training reads whole chunks and parallel writers never share
+a file.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zarr
+
+from gear_env.data.recipe import ANGLE_KINDS, Recipe
+
+__all__ = ["LABEL_FIELDS", "Store"]
+
+LABEL_FIELDS: dict[str, Any] = {
+    "faulty": bool,
+    "fault_type": str,
+    "fault_wheel": str,
+    "fault_tooth": np.int32,
+    "severity": np.float64,
+    "load_family": str,
+    "load_frequency_Hz": np.float64,  # NaN for loads without one
+    "load_peak_Nm": np.float64,
+}
+"""The labels table: one array per field of ``Scenario.labels``."""
+
+
+def _package_version() -> str:
+    from gear_env import __version__
+
+    return __version__
+
+
+def _probe_shapes(recipe: Recipe) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]]:
+    """Per-sample shape (channels, *feature shape) and axes of every feature, from a zero signal."""
+    sampler = next(iter(recipe.splits.values())).sampler
+    n = int(round(sampler.duration_s * sampler.sample_rate_Hz))
+    fs = sampler.sample_rate_Hz
+    x = np.zeros((1, len(sampler.channels), n))
+    out = {}
+    for name, extractor in recipe.features.items():
+        if recipe.feature_params[name]["kind"] in ANGLE_KINDS:
+            revs = recipe.feature_params[name]["revolutions"]
+            tacho = np.linspace(0.0, (n - 1) / fs, revs + 2)
+            feature = extractor(x[0], fs, tacho)
+        else:
+            feature = extractor(x)
+        out[name] = ((len(sampler.channels), *feature.shape), feature.axes)  # per sample: channel first
+    return out
+
+
+class Store:
+    """A dataset folder being built or read."""
+
+    def __init__(self, path: Path, root: zarr.Group):
+        self.path = path
+        self.root = root
+
+    @property
+    def manifest(self) -> dict:
+        return dict(self.root.attrs["manifest"])
+
+    @classmethod
+    def open(cls, path: str | Path, mode: str = "r") -> Store:
+        """Open an existing dataset (``ValueError`` if ``path`` is not one)."""
+        path = Path(path)
+        if not (path / "zarr.json").is_file():
+            raise ValueError(f"{path} is not a gear-env dataset (no zarr.json)")
+        root = zarr.open_group(str(path), mode=mode)
+        if "manifest" not in root.attrs:
+            raise ValueError(f"{path} is a Zarr store but not a gear-env dataset (no manifest)")
+        return cls(path, root)
+
+    @classmethod
+    def create_or_resume(cls, path: Path, recipe: Recipe, *, overwrite: bool) -> Store:
+        """The store for ``recipe`` at ``path``: resumed if it was begun from the same recipe."""
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"--out = {path} is a file, not a dataset folder")
+        if path.is_dir() and any(path.iterdir()):
+            try:
+                existing = cls.open(path, mode="r+")
+            except ValueError:
+                if not overwrite:
+                    raise ValueError(f"--out = {path} exists and is not a gear-env dataset; "
+                                     "choose another folder or pass --overwrite to replace it") from None
+            else:
+                if existing.manifest["recipe_sha256"] == recipe.sha256:
+                    return existing
+                if not overwrite:
+                    raise ValueError(
+                        f"--out = {path} holds a dataset built from a different recipe "
+                        f"({existing.manifest['recipe_name']!r}, sha256 {existing.manifest['recipe_sha256'][:12]}); "
+                        "pass --overwrite to replace it")
+            shutil.rmtree(path)
+        created = not path.exists()
+        try:
+            return cls._create(path, recipe)
+        except BaseException:
+            if created:  # never leave a half-made store behind
+                shutil.rmtree(path, ignore_errors=True)
+            raise
+
+    @classmethod
+    def _create(cls, path: Path, recipe: Recipe) -> Store:
+        shapes = _probe_shapes(recipe)
+        sampler = next(iter(recipe.splits.values())).sampler
+        n = int(round(sampler.duration_s * sampler.sample_rate_Hz))
+        path.mkdir(parents=True, exist_ok=True)
+        root = zarr.open_group(str(path), mode="w")
+        for fname, (_, axes) in shapes.items():
+            for axis, values in axes.items():
+                root.create_array(f"axes/{fname}/{axis}", data=np.asarray(values, dtype=np.float64))
+        cs = recipe.chunk_size
+        for split, spec in recipe.splits.items():
+            g = root.create_group(split)
+            for fname, (shape, _) in shapes.items():
+                g.create_array(f"features/{fname}", shape=(spec.size, *shape), chunks=(cs, *shape), dtype="float32")
+            if recipe.store_signals:
+                channels = len(spec.sampler.channels)
+                g.create_array("signals", shape=(spec.size, channels, n), chunks=(cs, channels, n), dtype="float32")
+            for field, kind in LABEL_FIELDS.items():
+                g.create_array(f"labels/{field}", shape=(spec.size,), chunks=(cs,), dtype=kind)
+            g.create_array("scenario", shape=(spec.size,), chunks=(cs,), dtype=str)
+            g.create_array("written", shape=(recipe.chunks(split),), chunks=(1,), dtype=bool, fill_value=False)
+        root.attrs["manifest"] = {
+            "package": "gear-env",
+            "package_version": _package_version(),
+            "recipe_name": recipe.name,
+            "recipe_text": recipe.text,
+            "recipe_sha256": recipe.sha256,
+            "seed": recipe.seed,
+            "chunk_size": cs,
+            "splits": {name: s.size for name, s in recipe.splits.items()},
+            "channels": list(sampler.channels),
+            "sample_rate_Hz": sampler.sample_rate_Hz,
+            "duration_s": sampler.duration_s,
+            "features": {name: {"params": _jsonable(recipe.feature_params[name]), "shape": list(shapes[name][0]),
+                                "axes": list(shapes[name][1])} for name in recipe.features},
+            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            "complete": False,
+        }
+        return cls(path, root)
+
+    def has_chunk(self, split: str, chunk: int) -> bool:
+        return bool(self.root[f"{split}/written"][chunk])
+
+    def chunk_length(self, split: str, chunk: int) -> int:
+        cs = self.manifest["chunk_size"]
+        return min(cs, self.manifest["splits"][split] - chunk * cs)
+
+    def write_chunk(self, split: str, chunk: int, data: dict[str, Any]) -> None:
+        """Write one chunk's arrays, then mark it written."""
+        cs = self.manifest["chunk_size"]
+        sl = slice(chunk * cs, chunk * cs + len(data["scenario"]))
+        g = self.root[split]
+        for key, value in data.items():
+            if key == "labels":
+                for field, kind in LABEL_FIELDS.items():
+                    column = [np.nan if lab[field] is None else lab[field] for lab in value]
+                    g[f"labels/{field}"][sl] = np.asarray(column, dtype=kind)
+            elif key == "scenario":
+                g["scenario"][sl] = np.asarray(value, dtype=str)
+            else:
+                g[key][sl] = value
+        g["written"][chunk] = True  # last: only now does the chunk count
+
+
+    def missing_chunks(self) -> dict[str, int]:
+        """Split -> number of chunks not yet written."""
+        return {split: int((~self.root[f"{split}/written"][:]).sum()) for split in self.manifest["splits"]}
+
+    def mark_complete(self) -> None:
+        """Record the build as complete, if every chunk is written."""
+        if any(self.missing_chunks().values()):
+            return
+        manifest = self.manifest
+        if not manifest["complete"]:
+            manifest["complete"] = True
+            manifest["completed"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+            self.root.attrs["manifest"] = manifest
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.manifest["complete"])
+
+
+def _jsonable(params: dict) -> dict:
+    return json.loads(json.dumps(params, default=list))

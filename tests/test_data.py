@@ -1,0 +1,220 @@
+"""Recipes, the Zarr store, the parallel/distributed builder, resume after SIGKILL, and the readers."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zarr
+
+from gear_env.cli import main
+from gear_env.data import (
+    FAULT_CLASSES,
+    GearDataset,
+    RecipeError,
+    Store,
+    build_dataset,
+    load_recipe,
+    open_split,
+    summary,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = ROOT / "datasets" / "quick.toml"
+ARRAYS = ("features/spectrum", "features/envelope", "features/stft", "features/swvd", "features/order", "signals",
+          "scenario", "labels/faulty", "labels/fault_type", "labels/severity", "labels/load_frequency_Hz")
+
+
+def assert_same_data(a: Path, b: Path) -> None:
+    ga, gb = zarr.open_group(str(a), mode="r"), zarr.open_group(str(b), mode="r")
+    for split in load_recipe(QUICK).splits:
+        for name in ARRAYS:
+            x, y = ga[f"{split}/{name}"][:], gb[f"{split}/{name}"][:]
+            if x.dtype.kind == "f":
+                assert np.array_equal(x, y, equal_nan=True), (split, name)
+            else:
+                assert np.array_equal(x, y), (split, name)
+
+
+@pytest.fixture(scope="module")
+def quick_one_worker(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("data") / "quick-1"
+    store = build_dataset(QUICK, out, workers=1)
+    assert store.complete
+    return out
+
+
+def test_workers_and_dask_give_identical_datasets(quick_one_worker, tmp_path):
+    two = tmp_path / "quick-2"
+    build_dataset(QUICK, two, workers=2)
+    assert_same_data(quick_one_worker, two)
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        dask = tmp_path / "quick-dask"
+        build_dataset(QUICK, dask, scheduler=cluster.scheduler_address)
+    assert_same_data(quick_one_worker, dask)
+
+
+def test_store_layout_manifest_and_chunking(quick_one_worker):
+    store = Store.open(quick_one_worker)
+    m = store.manifest
+    recipe = load_recipe(QUICK)
+    assert m["recipe_sha256"] == recipe.sha256 and m["recipe_text"] == QUICK.read_text() and m["complete"]
+    assert m["splits"] == {"train": 48, "validation": 16, "test": 16} and m["seed"] == 0
+    assert set(m["features"]) == {"spectrum", "envelope", "stft", "swvd", "order"}
+    swvd = store.root["train/features/swvd"]
+    assert swvd.dtype == np.float32 and swvd.chunks[0] == recipe.chunk_size and swvd.shape[0] == 48
+    assert tuple(m["features"]["swvd"]["shape"]) == swvd.shape[1:]
+    # The stored scenario regenerates the stored signal.
+    split = open_split(quick_one_worker, "test")
+    from gear_env import simulate
+
+    sc = split.scenario(3)
+    np.testing.assert_allclose(split.signals[3], simulate(sc).acceleration.astype(np.float32), rtol=0, atol=0)
+    assert split.labels()["fault_type"][3] == sc.labels["fault_type"]
+
+
+def wait_for_chunks(out: Path, at_least: int, timeout: float = 120.0) -> None:
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        try:
+            written = sum(int(zarr.open_group(str(out), mode="r")[f"{s}/written"][:].sum())
+                          for s in ("train", "validation", "test"))
+            if written >= at_least:
+                return
+        except Exception:  # noqa: BLE001 - the store may not exist yet
+            pass
+        time.sleep(0.05)
+    raise AssertionError(f"the build did not write {at_least} chunks in {timeout} s")
+
+
+def test_killed_build_reports_incomplete_and_resumes_to_the_same_data(quick_one_worker, tmp_path, capsys):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "gear_env.cli", "dataset", "build", str(QUICK), "--out", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_for_chunks(out, 2)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    info = summary(out)
+    assert not info["complete"] and sum(s["missing_chunks"] for s in info["splits"].values()) > 0
+    assert main(["dataset", "info", str(out)]) == 0
+    assert "INCOMPLETE" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="not completely built"):
+        open_split(out, "train")
+    assert main(["dataset", "build", str(QUICK), "--out", str(out), "--workers", "1"]) == 0
+    assert summary(out)["complete"]
+    assert_same_data(quick_one_worker, out)
+
+
+def test_ood_load_test_split_holds_only_unseen_load_conditions(tmp_path):
+    text = (ROOT / "datasets" / "ood-load.toml").read_text()
+    for big, small in (("size = 2048", "size = 32"), ("size = 512", "size = 16"), ("size = 1024", "size = 32")):
+        text = text.replace(big, small)
+    recipe = tmp_path / "ood-small.toml"
+    recipe.write_text(text)
+    build_dataset(recipe, tmp_path / "ood", workers=1)
+    train, test = (open_split(tmp_path / "ood", s).labels() for s in ("train", "test"))
+    assert not set(train["load_family"]) & set(test["load_family"])
+    f_train, f_test = train["load_frequency_Hz"], test["load_frequency_Hz"]
+    assert np.all((f_test >= 8.0) & (f_test <= 20.0))
+    assert not np.any((f_train > 8.0) & (f_train < 20.0))
+    assert np.isfinite(f_train).any() and "constant" in set(train["load_family"])
+
+
+BAD_RECIPES = [
+    ("colour = 'red'\n", r"unknown key 'colour'"),
+    ("[splits.train]\nsize = 'many'\n", r"splits.train.size = 'many' must be of type int"),
+    ("[splits.train]\nsize = -3\n", r"splits.train.size = -3 must be >= 1"),
+    ("[sampler]\nduration_s = -1.0\n", r"\[sampler\] ScenarioSampler.duration_s = -1.0 is outside"),
+    ("[sampler]\nload_families = ['earthquake']\n", r"ScenarioSampler.load_families contains 'earthquake'"),
+    ("[features.swvd]\nkind = 'wavelet'\n", r"features.swvd.kind = 'wavelet' must be one of"),
+    ("[features.swvd]\nkind = 'swvd'\nn_freqs = 255\n", r"\[features.swvd\] WignerVille.n_freqs = 255 must be even"),
+    ("[features.swvd]\nkind = 'swvd'\nwidth = 3\n", r"\[features.swvd\] WignerVille: unknown key 'width'"),
+    ("[features.o]\nkind = 'order'\n", r"features.o.revolutions is required"),
+    ("seed = [\n", r"not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("extra,match", BAD_RECIPES)
+def test_malformed_recipes_name_the_key_and_file_and_leave_nothing(extra, match, tmp_path, capsys):
+    base = 'name = "bad"\nseed = 1\n[splits.train]\nsize = 4\n[features.spectrum]\nkind = "spectrum"\n'
+    if extra.startswith("[splits.train]"):
+        base = base.replace("[splits.train]\nsize = 4\n", "")
+    if extra.startswith("[features.swvd]") or extra.startswith("[features.o]"):
+        base = base.replace('[features.spectrum]\nkind = "spectrum"\n', "")
+    recipe = tmp_path / "bad.toml"
+    recipe.write_text(base + extra if not extra.startswith("seed") else extra)
+    with pytest.raises(RecipeError, match=match) as err:
+        load_recipe(recipe)
+    assert str(recipe) in str(err.value)
+    out = tmp_path / "never"
+    assert main(["dataset", "build", str(recipe), "--out", str(out)]) == 2
+    assert str(recipe) in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_out_targets_are_refused(quick_one_worker, tmp_path, capsys):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    assert main(["dataset", "build", str(QUICK), "--out", str(a_file)]) == 2
+    assert "is a file, not a dataset folder" in capsys.readouterr().err
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    assert main(["dataset", "build", str(QUICK), "--out", str(other)]) == 2
+    assert "exists and is not a gear-env dataset" in capsys.readouterr().err
+    assert (other / "notes.txt").read_text() == "mine"
+    changed = tmp_path / "changed.toml"
+    changed.write_text(QUICK.read_text().replace("seed = 0", "seed = 1"))
+    with pytest.raises(ValueError, match=r"holds a dataset built from a different recipe \('quick'"):
+        build_dataset(changed, quick_one_worker, workers=1)
+    assert Store.open(quick_one_worker).manifest["seed"] == 0  # untouched
+    with pytest.raises(ValueError, match=r"--workers = 0 must be an integer >= 1"):
+        build_dataset(QUICK, tmp_path / "zero", workers=0)
+    assert not (tmp_path / "zero").exists()
+
+
+def test_torch_dataset_matches_the_store(quick_one_worker):
+    import torch
+
+    split = open_split(quick_one_worker, "train")
+    labels = split.labels()
+    ds = GearDataset(quick_one_worker, "train", feature="swvd", target="fault_type")
+    assert len(ds) == 48
+    for i in (0, 7, 8, 47, -1):
+        x, y = ds[i]
+        assert x.dtype == torch.float32 and tuple(x.shape) == split.feature("swvd").shape[1:]
+        np.testing.assert_array_equal(x.numpy(), split.feature("swvd")[i])
+        assert int(y) == FAULT_CLASSES.index(labels["fault_type"][i])
+    faulty = GearDataset(quick_one_worker, "test", feature="signals", target="faulty", transform=lambda t: 2 * t)
+    x, y = faulty[5]
+    np.testing.assert_array_equal(x.numpy(), 2 * open_split(quick_one_worker, "test").signals[5])
+    assert int(y) == int(open_split(quick_one_worker, "test").labels()["faulty"][5])
+    loader = torch.utils.data.DataLoader(ds, batch_size=16, num_workers=0)
+    xb, yb = next(iter(loader))
+    assert xb.shape == (16, *split.feature("swvd").shape[1:]) and yb.dtype == torch.int64
+    with pytest.raises(ValueError, match=r"feature = 'wavelet' is not stored"):
+        GearDataset(quick_one_worker, "train", feature="wavelet")
+    with pytest.raises(ValueError, match=r"split = 'holdout' is not in the dataset"):
+        GearDataset(quick_one_worker, "holdout")
+    with pytest.raises(IndexError):
+        ds[48]
+
+
+def test_info_prints_sizes_balance_families_and_completeness(quick_one_worker, capsys):
+    assert main(["dataset", "info", str(quick_one_worker), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["complete"] and info["splits"]["train"]["size"] == 48
+    s = info["splits"]["train"]
+    assert s["healthy"] + s["faulty"] == 48 and sum(s["load_families"].values()) == 48
+    assert main(["dataset", "info", str(quick_one_worker)]) == 0
+    text = capsys.readouterr().out
+    assert "complete" in text and "[validation] 16/16 samples written" in text and "load families" in text
