@@ -47,3 +47,7 @@ __all__ = [
     "simulate_batch",
 ]
 __version__ = "0.1.0"
+
+from gear_env.envs import register_envs  # noqa: E402 - after the names the envs import
+
+register_envs()

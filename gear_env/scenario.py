@@ -9,6 +9,7 @@ purpose, so the same scenario gives the same arrays in any process.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ from gear_env.physics.faults import Fault, ToothBreakage, ToothCrack, ToothSpall
 from gear_env.physics.loads import LoadProfile, SawtoothLoad
 from gear_env.physics.motor import LoadSide, MotorStallError, motor_torque_from_load
 from gear_env.physics.newmark import check_newmark_parameters, steps_per_output
-from gear_env.physics.params import Transmission, check_range
+from gear_env.physics.params import Gearbox, Transmission, check_range
 from gear_env.serialize import Serializable
 
 __all__ = ["CHANNELS", "Channel", "MotorModel", "Scenario", "Sensor", "SolverSettings"]
@@ -179,11 +180,7 @@ class Scenario(Serializable):
     @property
     def steps_per_sample(self) -> int:
         """Internal integration steps per output sample (a multiple of 4, from the accuracy criterion)."""
-        gb = self.transmission.gearbox
-        f_top = float(modal_analysis(gb, gb.mesh_stiffness_max_N_per_m).frequencies_Hz.max())
-        s = self.solver
-        r = steps_per_output(f_top, self.sensor.sample_rate_Hz, s.beta, s.gamma, s.max_frequency_error)
-        return FINAL_FACTOR * math.ceil(r / FINAL_FACTOR)
+        return _steps_per_sample(self.transmission.gearbox, self.sensor.sample_rate_Hz, self.solver)
 
     def generators(self) -> tuple[np.random.Generator, np.random.Generator]:
         """Independent (load, noise) Generators from ``seed``: adding noise never changes the load path."""
@@ -224,3 +221,10 @@ class Scenario(Serializable):
             raise ValueError(f"scenario JSON is malformed: {err}") from None
         return cls.from_dict(data)
 
+
+@functools.lru_cache(maxsize=64)
+def _steps_per_sample(gb: Gearbox, sample_rate_Hz: float, solver: SolverSettings) -> int:
+    # Cached: a modal analysis and a bisection per call cost more than a short simulation.
+    f_top = float(modal_analysis(gb, gb.mesh_stiffness_max_N_per_m).frequencies_Hz.max())
+    r = steps_per_output(f_top, sample_rate_Hz, solver.beta, solver.gamma, solver.max_frequency_error)
+    return FINAL_FACTOR * math.ceil(r / FINAL_FACTOR)

@@ -23,7 +23,7 @@ import numpy as np
 
 from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.decimate import Decimator
-from gear_env.physics.drive import drive_block, drive_phases, start_state
+from gear_env.physics.drive import drive_batch, drive_phases, start_state
 from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.exact import exact_velocities
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
@@ -294,10 +294,8 @@ def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
     for s, e in _blocks(tl.size, nb, block_steps):
         kg = np.empty((nb, e - s))
         tm = np.empty((nb, e - s))
-        for b in range(nb):
-            drive_block(drive.speed[b], drive.torque[b], tl.factor, drive.half_dt_rate[b], drive.phase0[b], s,
-                        e - s, breaks[b], cum[b], values[b], nseg[b], period[b], tl.first_output, drive_state[b],
-                        kg[b], tm[b], phase[b])
+        drive_batch(drive.speed, drive.torque, tl.factor, drive.half_dt_rate, drive.phase0, s, e - s, breaks, cum,
+                    values, nseg, period, tl.first_output, drive_state, kg, tm, phase)
         out = np.empty((nb, e - s, rows.shape[1]))
         newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, tm, state, out)
         # Only the recorded channels go through the anti-alias filters.

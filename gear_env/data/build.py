@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gear_env.data.recipe import ANGLE_KINDS, load_recipe, parse_recipe
-from gear_env.data.store import Store
+from gear_env.data.store import Store, tacho_capacity
 from gear_env.simulate import simulate_batch
 
 __all__ = ["build_dataset", "compute_chunk"]
@@ -43,6 +43,10 @@ def compute_chunk(recipe_text: str, split: str, chunk: int) -> dict[str, np.ndar
     }
     if recipe.store_signals:
         out["signals"] = signals.astype(np.float32)
+        tacho = np.full((count, tacho_capacity(spec.sampler)), np.nan)
+        for i, r in enumerate(responses):
+            tacho[i, : r.tacho_times_s.size] = r.tacho_times_s
+        out["tacho"] = tacho
     fs = spec.sampler.sample_rate_Hz
     for name, extractor in recipe.features.items():
         if recipe.feature_params[name]["kind"] in ANGLE_KINDS:

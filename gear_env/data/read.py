@@ -69,6 +69,12 @@ class DatasetSplit:
             raise ValueError(f"the dataset {self.store.path} does not store the raw signals (store_signals = false)")
         return self.group["signals"]
 
+    def tacho(self, i: int) -> np.ndarray:
+        """Tachometer pulse times [s] of sample i (stored with the signals)."""
+        self.signals  # noqa: B018 - raises if the signals (and so the tachometer) are not stored
+        t = self.group["tacho"][i]
+        return t[np.isfinite(t)]
+
     def labels(self) -> dict[str, np.ndarray]:
         """Every label field, loaded (see ``LABEL_FIELDS``)."""
         return {field: self.group[f"labels/{field}"][:] for field in LABEL_FIELDS}

@@ -8,6 +8,7 @@ Layout (``DIR`` is the store)::
     DIR/axes/<feature>/<axis>            coordinate values of each feature axis (shared by splits)
     DIR/<split>/features/<feature>       float32 (n, channels, *shape), chunks of chunk_size samples
     DIR/<split>/signals                  float32 (n, channels, samples), if the recipe stores them
+    DIR/<split>/tacho                    float64 (n, pulses): tachometer pulse times, NaN-padded (with signals)
     DIR/<split>/labels/<field>           one array per label (see ``LABEL_FIELDS``)
     DIR/<split>/scenario                 the full scenario JSON of each sample
     DIR/<split>/written                  bool per build chunk, set once the chunk is completely written
@@ -31,7 +32,7 @@ import zarr
 
 from gear_env.data.recipe import ANGLE_KINDS, Recipe
 
-__all__ = ["LABEL_FIELDS", "Store"]
+__all__ = ["LABEL_FIELDS", "Store", "tacho_capacity"]
 
 LABEL_FIELDS: dict[str, Any] = {
     "faulty": bool,
@@ -44,6 +45,11 @@ LABEL_FIELDS: dict[str, Any] = {
     "load_peak_Nm": np.float64,
 }
 """The labels table: one array per field of ``Scenario.labels``."""
+
+
+def tacho_capacity(sampler) -> int:
+    """Most pulses a window can hold: the pinion never turns faster than synchronous speed."""
+    return int(np.ceil(sampler.duration_s * sampler.transmission.motor.synchronous_speed_rpm / 60.0)) + 2
 
 
 def _package_version() -> str:
@@ -139,6 +145,9 @@ class Store:
             if recipe.store_signals:
                 channels = len(spec.sampler.channels)
                 g.create_array("signals", shape=(spec.size, channels, n), chunks=(cs, channels, n), dtype="float32")
+                pulses = tacho_capacity(spec.sampler)
+                g.create_array("tacho", shape=(spec.size, pulses), chunks=(cs, pulses), dtype="float64",
+                               fill_value=np.nan)
             for field, kind in LABEL_FIELDS.items():
                 g.create_array(f"labels/{field}", shape=(spec.size,), chunks=(cs,), dtype=kind)
             g.create_array("scenario", shape=(spec.size,), chunks=(cs,), dtype=str)

@@ -10,6 +10,8 @@ signal length.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.signal
 
@@ -22,10 +24,13 @@ PASSBAND_FRACTION = 0.4
 _ATTENUATION_DB = 80.0
 
 
+@functools.lru_cache(maxsize=32)
 def _lowpass(pass_Hz: float, stop_Hz: float, fs_Hz: float) -> np.ndarray:
     numtaps, beta = scipy.signal.kaiserord(_ATTENUATION_DB, (stop_Hz - pass_Hz) / (0.5 * fs_Hz))
     numtaps += 1 - numtaps % 2  # odd: a whole-sample delay
-    return scipy.signal.firwin(numtaps, 0.5 * (pass_Hz + stop_Hz), window=("kaiser", beta), fs=fs_Hz)
+    h = scipy.signal.firwin(numtaps, 0.5 * (pass_Hz + stop_Hz), window=("kaiser", beta), fs=fs_Hz)
+    h.flags.writeable = False  # shared by every Decimator (cached)
+    return h
 
 
 class _StreamFIR:

@@ -16,7 +16,7 @@ import numpy as np
 
 from gear_env.physics.mesh import mesh_integral, mesh_segment
 
-__all__ = ["drive_block", "drive_phases", "start_state"]
+__all__ = ["drive_batch", "drive_block", "drive_phases", "start_state"]
 
 
 @numba.njit(fastmath={"contract"}, inline="always")
@@ -93,6 +93,15 @@ def drive_block(speed, torque, factor, half_dt_rate, phase0, start, count, break
         kg[n] = (i_right - i_left) / width if width > 0.0 else values[seg]
         p_prev, p_cur, i_left, v = p_cur, p_next, i_right, v_next
     state[0], state[1], state[2], state[3], state[4] = p_prev, p_cur, turns, seg, i_left
+
+
+@numba.njit(parallel=True)
+def drive_batch(speed, torque, factor, half_dt_rate, phase0, start, count, breaks, cum, values, nseg, period,
+                first_output, state, kg, tm, out_phase):
+    """``drive_block`` for B scenarios at once (leading axis B; parallel over scenarios)."""
+    for b in numba.prange(speed.shape[0]):
+        drive_block(speed[b], torque[b], factor, half_dt_rate[b], phase0[b], start, count, breaks[b], cum[b],
+                    values[b], nseg[b], period[b], first_output, state[b], kg[b], tm[b], out_phase[b])
 
 
 def start_state(speed: np.ndarray, factor: int, half_dt_rate: float, phase0: float, breaks, cum, values, nseg,

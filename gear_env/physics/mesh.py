@@ -18,6 +18,7 @@ tooth takes part in.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -91,6 +92,11 @@ class MeshStiffness:
 
     @classmethod
     def from_gearbox(cls, gearbox: Gearbox, modifiers: Sequence[ToothModifier] = ()) -> MeshStiffness:
+        """Kg(phi) of a gearbox with tooth modifiers (cached: the same inputs give the same object)."""
+        return _assemble(cls, gearbox, tuple(modifiers))
+
+    @classmethod
+    def _assemble(cls, gearbox: Gearbox, modifiers: Sequence[ToothModifier]) -> MeshStiffness:
         """Assemble Kg(phi) from the pair profile and the tooth modifiers.
 
         A modifier of severity 0 changes nothing and is left out, so the result
@@ -153,6 +159,14 @@ class MeshStiffness:
     def mean(self) -> float:
         """Average of Kg over a period of the phase [N/m]."""
         return float(self._cumulative()[-1] / self.period)
+
+
+@functools.lru_cache(maxsize=256)
+def _assemble(cls, gearbox: Gearbox, modifiers: tuple) -> MeshStiffness:
+    mesh = cls._assemble(gearbox, modifiers)
+    mesh.breaks.flags.writeable = False  # shared between callers
+    mesh.values.flags.writeable = False
+    return mesh
 
 
 def _piecewise(breaks: np.ndarray, values: np.ndarray, s: np.ndarray) -> np.ndarray:

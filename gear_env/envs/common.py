@@ -1,0 +1,180 @@
+"""What both diagnosis environments share: configuration, classes and costs, observations, replay, rendering."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from gear_env.data.read import FAULT_CLASSES, DatasetSplit
+from gear_env.envs.observation import OBSERVATION_KINDS, Observer
+from gear_env.sampler import ScenarioSampler
+from gear_env.serialize import from_dict
+
+__all__ = ["Diagnosis", "class_of", "default_costs", "fresh"]
+
+CLASS_SETS = {"binary": ("healthy", "faulty"), "fault_type": FAULT_CLASSES}
+
+
+def default_costs(classes: Sequence[str]) -> np.ndarray:
+    """Cost of declaring column j when the truth is row i: 0 when right, 5 for a missed fault
+    (faulty declared healthy), 1 for a false alarm or a wrong fault type."""
+    k = len(classes)
+    cost = np.ones((k, k)) - np.eye(k)
+    cost[1:, 0] = 5.0
+    return cost
+
+
+def class_of(labels: dict[str, Any], classes: Sequence[str]) -> int:
+    """Index of a scenario's true class."""
+    if tuple(classes) == CLASS_SETS["binary"]:
+        return int(labels["faulty"])
+    return classes.index(labels["fault_type"] if labels["faulty"] else "healthy")
+
+
+class Diagnosis:
+    """Validated configuration and the machinery both envs use.
+
+    Args:
+        observation: an observation kind or a list of them (a ``Dict`` space).
+        classes: ``"binary"`` (healthy/faulty) or ``"fault_type"`` (healthy + the fault kinds).
+        costs: (k, k) matrix, cost of declaring j when the truth is i (rewards are minus costs).
+        sampler: a ``ScenarioSampler`` or a dict of its fields (default: 0.5 s windows, y1, all loads
+            and faults, ``max_frequency_error = 3e-4``).
+        dataset, split: replay episodes from a built dataset that stores signals instead of simulating.
+    """
+
+    def __init__(self, observation: str | Sequence[str] = "swvd", classes: str = "binary",
+                 costs: Sequence[Sequence[float]] | None = None, sampler: ScenarioSampler | dict | None = None,
+                 dataset: str | None = None, split: str = "train", window_s: float | None = None):
+        kinds = [observation] if isinstance(observation, str) else list(observation)
+        if not kinds or len(set(kinds)) != len(kinds):
+            raise ValueError(f"observation = {observation!r} must be a kind or a non-empty list of distinct kinds "
+                             f"from {OBSERVATION_KINDS}")
+        if classes not in CLASS_SETS:
+            raise ValueError(f"classes = {classes!r} must be one of {list(CLASS_SETS)}")
+        self.classes = CLASS_SETS[classes]
+        k = len(self.classes)
+        cost = default_costs(self.classes) if costs is None else np.asarray(costs, dtype=float)
+        if cost.shape != (k, k) or not np.all(np.isfinite(cost)) or np.any(cost < 0):
+            raise ValueError(f"costs must be a {k} x {k} matrix of finite, non-negative numbers; got {costs!r}")
+        self.costs = cost
+        if dataset is not None and sampler is None:  # replay: windows as the dataset stores them
+            m = DatasetSplit(dataset, split).store.manifest
+            sampler = {"duration_s": m["duration_s"], "sample_rate_Hz": m["sample_rate_Hz"],
+                       "channels": m["channels"]}
+        self.sampler = _sampler(sampler)
+        self.window_s = self.sampler.duration_s if window_s is None else window_s
+        fs = self.sampler.sample_rate_Hz
+        self.n = int(round(self.window_s * fs))
+        channels = len(self.sampler.channels)
+        self.observers = {kind: Observer(kind, fs, self.n, channels) for kind in kinds}
+        self.replay = None if dataset is None else _Replay(dataset, split, self)
+
+    @property
+    def observation_space(self) -> spaces.Space:
+        if len(self.observers) == 1:
+            return next(iter(self.observers.values())).space
+        return spaces.Dict({k: o.space for k, o in self.observers.items()})
+
+    def observe(self, windows: np.ndarray, tachos: list[np.ndarray]) -> list[Any]:
+        """Observations of windows (B, channels, n) with their tachometer times (relative to each window)."""
+        per_kind = {k: o(windows, tachos) for k, o in self.observers.items()}
+        if len(per_kind) == 1:
+            return list(next(iter(per_kind.values())))
+        return [{k: v[b] for k, v in per_kind.items()} for b in range(len(windows))]
+
+    def reward(self, truth: int, action: int) -> float:
+        return -float(self.costs[truth, action])
+
+
+def fresh(observation: Any) -> Any:
+    """A copy of an observation: an env never hands out data it keeps (the checkers test this)."""
+    if isinstance(observation, dict):
+        return {k: np.array(v) for k, v in observation.items()}
+    return np.array(observation)
+
+
+def _sampler(sampler: ScenarioSampler | dict | None) -> ScenarioSampler:
+    if isinstance(sampler, ScenarioSampler):
+        return sampler
+    base = {"duration_s": 0.5, "solver": {"max_frequency_error": 3e-4, "warmup_s": 0.05}}
+    if sampler is not None and not isinstance(sampler, dict):
+        raise ValueError(f"sampler = {sampler!r} must be a ScenarioSampler or a dict of its fields")
+    return from_dict(ScenarioSampler, base | (sampler or {}), "ScenarioSampler")
+
+
+def window_tacho(tacho_times_s: np.ndarray, start_s: float, window_s: float) -> np.ndarray:
+    """Pulses inside [start, start + window), relative to the window's start."""
+    t = tacho_times_s - start_s
+    return t[(t >= 0) & (t < window_s)]
+
+
+class _Replay:
+    """Episodes from a built dataset: every stored sample's observation, computed once at construction."""
+
+    def __init__(self, path: str, split: str, diagnosis: Diagnosis):
+        data = DatasetSplit(path, split)
+        manifest = data.store.manifest
+        fs = diagnosis.sampler.sample_rate_Hz
+        if manifest["sample_rate_Hz"] != fs or manifest["duration_s"] < diagnosis.window_s:
+            raise ValueError(f"dataset = {path!r} has {manifest['duration_s']} s at {manifest['sample_rate_Hz']} Hz; "
+                             f"the env needs {diagnosis.window_s} s windows at {fs} Hz")
+        signals = data.signals[:][..., : diagnosis.n].astype(np.float64)
+        scenarios = [data.scenario(i) for i in range(len(data))]
+        tachos = [window_tacho(data.tacho(i), 0.0, diagnosis.window_s) for i in range(len(data))]
+        self.observations = diagnosis.observe(signals, tachos)
+        self.scenarios = scenarios
+        self.windows = signals
+        self.diagnosis = diagnosis
+        self._infos: dict[int, dict] = {}
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+    def episode(self, i: int, base_info) -> dict:
+        """Stored sample i as an episode; its info is built once (bounded: one per stored sample)."""
+        if i not in self._infos:
+            self._infos[i] = base_info(self.diagnosis, self.scenarios[i])
+        return {"scenario": self.scenarios[i], "observation": self.observations[i], "window": self.windows[i],
+                "info": self._infos[i]}
+
+
+def render_window(window: np.ndarray, fs_Hz: float, title: str) -> np.ndarray:
+    """RGB image (H, W, 3) of a window's first channel and its STFT."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gear_env.features import STFT
+
+    fig, axes = plt.subplots(2, 1, figsize=(6, 5))
+    t = np.arange(window.shape[-1]) / fs_Hz
+    axes[0].plot(t, window[0], lw=0.5)
+    axes[0].set(xlabel="time [s]", ylabel="acceleration [m/s^2]", title=title)
+    feat = STFT(fs_Hz=fs_Hz, window_length=256, hop=32, band_Hz=(0.0, min(8000.0, fs_Hz / 2)))(window[0])
+    axes[1].imshow(feat.values, origin="lower", aspect="auto", extent=feat.extent(), vmin=feat.values.max() - 60)
+    axes[1].set(xlabel="time [s]", ylabel="frequency [Hz]")
+    fig.tight_layout()
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return image
+
+
+def show(image: np.ndarray) -> None:
+    """Display an image with matplotlib when a display exists (render_mode="human")."""
+    import os
+
+    if not os.environ.get("DISPLAY") and os.name != "nt":
+        gym.logger.warn("render_mode='human' needs a display; none found (DISPLAY is unset)")
+        return
+    import matplotlib.pyplot as plt
+
+    plt.imshow(image)
+    plt.axis("off")
+    plt.pause(0.001)

@@ -1,0 +1,235 @@
+"""GearDiagnosis-v0: one measurement window per episode, one decision."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+
+from gear_env.envs.common import Diagnosis, class_of, fresh, render_window, show, window_tacho
+from gear_env.sampler import ScenarioSampler
+from gear_env.scenario import Scenario
+from gear_env.simulate import simulate_batch
+
+__all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
+
+
+def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | None) -> list[dict[str, Any]]:
+    """Draw one episode per generator: simulated in one batch, or replayed from the dataset."""
+    options = options or {}
+    for key in options:
+        if key not in ("sampler", "scenario"):
+            raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler' (dict of ScenarioSampler "
+                             "fields to change), 'scenario' (a Scenario to run)")
+    if diag.replay is not None:
+        picks = [int(rng.integers(len(diag.replay))) for rng in rngs]
+        return [diag.replay.episode(i, _base_info) for i in picks]
+    if "scenario" in options:
+        if not isinstance(options["scenario"], Scenario):
+            raise ValueError(f"reset options['scenario'] = {options['scenario']!r} must be a Scenario")
+        scenarios = [options["scenario"]] * len(rngs)
+    else:
+        sampler = diag.sampler
+        if "sampler" in options:
+            sampler = replace(sampler, **options["sampler"])
+        scenarios = [sampler.sample(rng) for rng in rngs]
+    responses = simulate_batch(scenarios)
+    windows = np.stack([r.acceleration[:, : diag.n] for r in responses])
+    tachos = [window_tacho(r.tacho_times_s, 0.0, diag.window_s) for r in responses]
+    return [{"scenario": s, "observation": o, "window": w, "info": _base_info(diag, s)}
+            for s, o, w in zip(scenarios, diag.observe(windows, tachos), windows, strict=True)]
+
+
+def _base_info(diag: Diagnosis, scenario: Scenario) -> dict[str, Any]:
+    labels = scenario.labels
+    return {"true_class": class_of(labels, diag.classes), **{k: v for k, v in labels.items() if v is not None},
+            "scenario_json": scenario.to_json(indent=None)}
+
+
+def _info(diag: Diagnosis, episode: dict[str, Any], action: int | None = None) -> dict[str, Any]:
+    info = dict(episode["info"])
+    if action is not None:
+        info["declared"] = int(action)
+        info["correct"] = bool(int(action) == info["true_class"])
+    return info
+
+
+class GearDiagnosisEnv(gym.Env):
+    """
+    ## Description
+
+    A gearbox runs under a load drawn at random (constant, cyclic, random, digging, ramps ...),
+    healthy or with a tooth fault (crack, spall, breakage, wear), simulated with the 8-DOF
+    model of Chaari et al. (2012). The agent sees one measurement window of the bearing
+    acceleration, as a time-frequency map or a spectrum, and declares whether the gearbox is
+    faulty (or which fault it has). Load fluctuations put sidebands in the spectrum that look
+    like a fault: telling the two apart is the task.
+
+    ## Action Space
+
+    `Discrete(k)`: the declared class. `classes="binary"`: 0 healthy, 1 faulty;
+    `classes="fault_type"`: 0 healthy, 1 crack, 2 spall, 3 breakage, 4 wear.
+
+    ## Observation Space
+
+    One window (default 0.5 s at 20 kHz, channel y1), as `observation`:
+    `"swvd"` or `"stft"`: uint8 image `(channels, 64, 64)` in [0, 255] (channel-first;
+    normalized log magnitude, see `gear_env.envs.observation`); `"spectrum"`, `"envelope"`,
+    `"order"`: float32 vector in [-5, 5]. A list of kinds gives a `Dict` of them.
+
+    ## Rewards
+
+    Minus the cost of the decision, `costs[true, declared]`; by default 0 when right, 5 for a
+    missed fault (faulty declared healthy), 1 for a false alarm or a wrong fault type.
+
+    ## Starting State
+
+    `reset` draws a scenario from the `ScenarioSampler` with `self.np_random` (or one of the
+    stored samples in replay mode) and simulates the window.
+
+    ## Episode End
+
+    The episode terminates after the decision (one step). `info` holds the scenario's labels
+    (`true_class`, `faulty`, `fault_type`, `severity`, `load_family`, ...), its full JSON, and
+    after the step `declared` and `correct`.
+
+    ## Arguments
+
+    - `observation`: a kind or a list of kinds (above). Default `"swvd"`.
+    - `classes`: `"binary"` (default) or `"fault_type"`.
+    - `costs`: (k, k) cost matrix, rows the truth, columns the decision.
+    - `sampler`: a `ScenarioSampler` or a dict of its fields (default 0.5 s windows, all
+      loads and faults, `max_frequency_error = 3e-4`). `reset(options={"sampler": {...}})`
+      changes fields for one episode; `options={"scenario": Scenario(...)}` runs a given one.
+    - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset
+      (it must store signals); observations are computed once, at construction.
+    - `render_mode`: `"rgb_array"` (the window and its STFT) or `"human"`.
+
+    ## Version History
+
+    - v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+
+    def __init__(self, observation: str | list[str] = "swvd", classes: str = "binary", costs=None,
+                 sampler: ScenarioSampler | dict | None = None, dataset: str | None = None, split: str = "train",
+                 render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} must be None or one of {self.metadata['render_modes']}")
+        self.diagnosis = Diagnosis(observation, classes, costs, sampler, dataset, split)
+        self.observation_space = self.diagnosis.observation_space
+        self.action_space = spaces.Discrete(len(self.diagnosis.classes))
+        self.render_mode = render_mode
+        self._episode: dict[str, Any] | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._episode = _episodes(self.diagnosis, [self.np_random], options)[0]
+        return fresh(self._episode["observation"]), _info(self.diagnosis, self._episode)
+
+    def step(self, action):
+        if self._episode is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action = {action!r} is not in {self.action_space}")
+        info = _info(self.diagnosis, self._episode, int(action))
+        reward = self.diagnosis.reward(info["true_class"], int(action))
+        return fresh(self._episode["observation"]), reward, True, False, info
+
+    def render(self):
+        if self.render_mode is None or self._episode is None:
+            return None
+        labels = self._episode["info"]
+        image = render_window(self._episode["window"], self.diagnosis.sampler.sample_rate_Hz,
+                              f"{labels['fault_type']} gearbox, {labels['load_family']} load")
+        if self.render_mode == "human":
+            show(image)
+            return None
+        return image
+
+
+class GearDiagnosisVectorEnv(VectorEnv):
+    """`GearDiagnosis-v0` for `num_envs` episodes at once: every reset simulates all of them in
+    one batched kernel call. Autoreset is `NEXT_STEP` (the step after an episode's end returns
+    the first observation of the next, with reward 0). Sub-environment i is seeded with
+    `seed + i`, like `SyncVectorEnv`, so both give the same observations (see the single env
+    for the arguments; `max_episode_steps` truncates, though every episode ends in one step)."""
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, max_episode_steps: int = 1, render_mode: str | None = None, **kwargs):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r} must be an integer >= 1")
+        if render_mode is not None and render_mode != "rgb_array":
+            raise ValueError(f"render_mode = {render_mode!r} must be None or 'rgb_array'")
+        self.num_envs = num_envs
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.diagnosis = Diagnosis(**kwargs)
+        self.single_observation_space = self.diagnosis.observation_space
+        self.single_action_space = spaces.Discrete(len(self.diagnosis.classes))
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._rngs: list[np.random.Generator] | None = None
+        self._episodes: list[dict[str, Any]] = []
+        self._steps = np.zeros(num_envs, dtype=np.int64)
+        self._done = np.zeros(num_envs, dtype=bool)
+
+    def _observations(self) -> Any:
+        out = create_empty_array(self.single_observation_space, self.num_envs)
+        return concatenate(self.single_observation_space, [e["observation"] for e in self._episodes], out)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None or self._rngs is None:
+            self._rngs = [seeding.np_random(None if seed is None else seed + i)[0] for i in range(self.num_envs)]
+        self._episodes = _episodes(self.diagnosis, self._rngs, options)
+        self._steps[:] = 0
+        self._done[:] = False
+        infos: dict[str, Any] = {}
+        for i, e in enumerate(self._episodes):
+            infos = self._add_info(infos, _info(self.diagnosis, e), i)
+        return self._observations(), infos
+
+    def step(self, actions):
+        if self._rngs is None:
+            raise RuntimeError("call reset() before step()")
+        actions = np.asarray(actions)
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        infos: dict[str, Any] = {}
+        restart = np.flatnonzero(self._done)
+        if restart.size:  # NEXT_STEP autoreset: these envs start their next episode now
+            fresh = _episodes(self.diagnosis, [self._rngs[i] for i in restart], None)
+            for i, e in zip(restart, fresh, strict=True):
+                self._episodes[i] = e
+                self._steps[i] = 0
+        for i in range(self.num_envs):
+            if i in restart:
+                infos = self._add_info(infos, _info(self.diagnosis, self._episodes[i]), i)
+                continue
+            if not self.single_action_space.contains(actions[i]):
+                raise ValueError(f"actions[{i}] = {actions[i]!r} is not in {self.single_action_space}")
+            info = _info(self.diagnosis, self._episodes[i], int(actions[i]))
+            rewards[i] = self.diagnosis.reward(info["true_class"], int(actions[i]))
+            terminated[i] = True
+            self._steps[i] += 1
+            infos = self._add_info(infos, info, i)
+        # As gymnasium's TimeLimit: truncated once the step count reaches the limit, terminated or not.
+        truncated = self._steps >= self.max_episode_steps
+        truncated[restart] = False
+        self._done = terminated | truncated
+        return self._observations(), rewards, terminated, truncated, infos
+
+    def render(self):
+        if self.render_mode is None or not self._episodes:
+            return None
+        fs = self.diagnosis.sampler.sample_rate_Hz
+        return [render_window(e["window"], fs, e["scenario"].labels["fault_type"]) for e in self._episodes]

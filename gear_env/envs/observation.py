@@ -1,0 +1,95 @@
+"""Observations of a measurement window, shaped for Gymnasium and Stable-Baselines3.
+
+Every kind is a feature extractor followed by ``compact``: the map is cropped
+to 0-8 kHz (where the mesh harmonics and the model's modes are), rebinned,
+taken as log10 of its magnitude and normalized per window to zero mean and
+unit standard deviation, clipped to +-5. Time-frequency maps ("swvd",
+"stft") are channel-first uint8 images (channels, 64, 64) in [0, 255], the
+normalized value v mapped to round(255 (v + 5) / 10): the dtype and range SB3's
+``CnnPolicy`` and env checker expect (it divides by 255 itself). Spectra
+("spectrum", "envelope", "order") are float32 vectors in [-5, 5], channels
+concatenated, for an ``MlpPolicy``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, get_args
+
+import numpy as np
+from gymnasium import spaces
+
+from gear_env.features import STFT, EnvelopeSpectrum, OrderSpectrum, Spectrum, WignerVille, compact
+
+__all__ = ["OBSERVATION_KINDS", "ObservationKind", "Observer"]
+
+ObservationKind = Literal["swvd", "stft", "spectrum", "envelope", "order"]
+OBSERVATION_KINDS: tuple[str, ...] = get_args(ObservationKind)
+IMAGE_KINDS = ("swvd", "stft")
+CLIP = 5.0
+BAND_HZ = (0.0, 8000.0)
+
+
+@dataclass
+class Observer:
+    """Computes one observation kind for windows of ``n`` samples at ``fs_Hz`` on ``channels`` channels.
+
+    Attributes:
+        kind: one of ``OBSERVATION_KINDS``.
+        fs_Hz, n, channels: the window.
+        image_size: side of the time-frequency images.
+        vector_size: length of each channel's spectrum vector.
+    """
+
+    kind: str
+    fs_Hz: float
+    n: int
+    channels: int
+    image_size: int = 64
+    vector_size: int = 128
+    extractor: object = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in OBSERVATION_KINDS:
+            raise ValueError(f"observation = {self.kind!r} must be one of {OBSERVATION_KINDS} (or a list of them)")
+        band = (BAND_HZ[0], min(BAND_HZ[1], 0.5 * self.fs_Hz))
+        seg = int(min(1024, 2 ** int(np.log2(self.n))))
+        self.extractor = {
+            "swvd": lambda: WignerVille(fs_Hz=self.fs_Hz, n_freqs=256, hop=max(1, self.n // (2 * self.image_size)),
+                                        lag_window_length=127, time_window_length=31, band_Hz=band),
+            "stft": lambda: STFT(fs_Hz=self.fs_Hz, window_length=256, band_Hz=band, scale="linear",
+                                 hop=max(1, (self.n - 256) // (2 * self.image_size))),
+            "spectrum": lambda: Spectrum(fs_Hz=self.fs_Hz, segment_length=seg, band_Hz=band, scale="linear"),
+            "envelope": lambda: EnvelopeSpectrum(fs_Hz=self.fs_Hz, band_Hz=(1000.0, 1600.0), segment_length=seg,
+                                                 max_frequency_Hz=200.0, scale="linear"),
+            "order": lambda: OrderSpectrum(samples_per_rev=256, revolutions=self.revolutions, max_order=80.0),
+        }[self.kind]()
+
+    @property
+    def revolutions(self) -> int:
+        """Pinion revolutions the order spectrum uses: those of the window at 1000 rpm (below any
+        running speed the motor reaches), so every window has them."""
+        return max(2, int(self.n / self.fs_Hz * 1000.0 / 60.0) - 1)
+
+    @property
+    def space(self) -> spaces.Box:
+        if self.kind in IMAGE_KINDS:
+            return spaces.Box(0, 255, (self.channels, self.image_size, self.image_size), np.uint8)
+        return spaces.Box(-CLIP, CLIP, (self.channels * self.vector_size,), np.float32)
+
+    def __call__(self, x: np.ndarray, tacho_times_s: list[np.ndarray] | None = None) -> np.ndarray:
+        """Observations of windows ``x`` (B, channels, n) -> (B, *space.shape)."""
+        if self.kind == "order":
+            feats = [self.extractor(w, self.fs_Hz, t) for w, t in zip(x, tacho_times_s, strict=True)]
+            values = np.stack([f.values for f in feats])
+            feature = type(feats[0])(values, feats[0].axes)
+        else:
+            feature = self.extractor(x)
+        # compact one window at a time: a window's observation never depends on the batch it is in.
+        parts = [type(feature)(feature.values[b], feature.axes) for b in range(len(x))]
+        if self.kind in IMAGE_KINDS:
+            size = (self.image_size, self.image_size)
+            c = np.stack([compact(p, size=size, clip=CLIP).values for p in parts])
+            return np.round((c + CLIP) * (255.0 / (2 * CLIP))).astype(np.uint8)
+        c = np.stack([compact(p, size=(self.vector_size,), clip=CLIP).values for p in parts])
+        return c.reshape(len(x), -1).astype(np.float32)

@@ -1,0 +1,207 @@
+"""Gymnasium environments: both checkers, determinism, vector = sync, replay, SB3 smoke, errors, memory."""
+
+import hashlib
+import subprocess
+import sys
+import tracemalloc
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import gear_env  # noqa: F401 - registers the envs
+from gear_env.data import build_dataset
+from gear_env.envs import OBSERVATION_KINDS, register_envs
+
+FAST = {"duration_s": 0.25}  # short windows keep the tests quick; the default is 0.5 s
+IDS = ("GearDiagnosis-v0", "GearActiveDiagnosis-v0")
+QUICK = Path(__file__).resolve().parents[1] / "datasets" / "quick.toml"
+
+
+def make(env_id, **kwargs):
+    return gym.make(f"gear_env:{env_id}", sampler=FAST, **kwargs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("observation", OBSERVATION_KINDS)
+def test_both_checkers_pass_without_a_warning(env_id, observation):
+    env = make(env_id, observation=observation)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning is whitelisted
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=True)
+    env.close()
+
+
+def test_dict_observation_passes_both_checkers():
+    env = make("GearDiagnosis-v0", observation=["swvd", "spectrum", "order"])
+    assert isinstance(env.observation_space, gym.spaces.Dict)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=True)
+
+
+def test_registration_is_idempotent_and_versioned():
+    register_envs()
+    register_envs()
+    for env_id in IDS:
+        spec = gym.spec(env_id)
+        assert spec.version == 0 and spec.max_episode_steps is not None
+    assert gym.spec("GearDiagnosis-v0").vector_entry_point == "gear_env.envs:GearDiagnosisVectorEnv"
+
+
+def rollout(env, seed, steps=6):
+    out = []
+    obs, info = env.reset(seed=seed)
+    out.append((obs, None, info))
+    for k in range(steps):
+        action = k % env.action_space.n
+        obs, reward, terminated, truncated, info = env.step(action)
+        out.append((obs, reward, info))
+        if terminated or truncated:
+            obs, info = env.reset()
+            out.append((obs, None, info))
+    return out
+
+
+def digest(trace) -> str:
+    h = hashlib.sha256()
+    for obs, reward, info in trace:
+        parts = obs.values() if isinstance(obs, dict) else [obs]
+        for p in parts:
+            h.update(np.ascontiguousarray(p).tobytes())
+        h.update(repr((reward, sorted(info.items()))).encode())
+    return h.hexdigest()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_rollout_in_this_and_another_process(env_id):
+    a, b = (digest(rollout(make(env_id, observation="spectrum"), seed=11)) for _ in range(2))
+    assert a == b
+    assert digest(rollout(make(env_id, observation="spectrum"), seed=12)) != a
+    script = (f"import gymnasium as gym, gear_env, tests.test_envs as t; "
+              f"print(t.digest(t.rollout(t.make('{env_id}', observation='spectrum'), seed=11)))")
+    root = Path(__file__).resolve().parents[1]
+    child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, cwd=root)
+    assert child.stdout.strip() == a
+
+
+def test_native_vector_env_equals_sync_vector_env():
+    kwargs = dict(num_envs=3, sampler=FAST, observation="swvd")
+    native = gym.make_vec("gear_env:GearDiagnosis-v0", vectorization_mode="vector_entry_point", **kwargs)
+    sync = gym.make_vec("gear_env:GearDiagnosis-v0", vectorization_mode="sync", **kwargs)
+    assert type(native.unwrapped).__name__ == "GearDiagnosisVectorEnv"
+    assert native.single_observation_space == sync.single_observation_space
+    a, _ = native.reset(seed=5)
+    b, _ = sync.reset(seed=5)
+    np.testing.assert_array_equal(a, b)
+    for step in range(4):  # terminate, autoreset (reward 0), terminate, autoreset
+        actions = np.array([step % 2, 1, 0])
+        ra, rb = native.step(actions), sync.step(actions)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        for x, y in zip(ra[1:4], rb[1:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        if step % 2:
+            assert not ra[2].any() and np.all(ra[1] == 0)  # NEXT_STEP: the reset step
+        else:
+            assert ra[2].all()
+        np.testing.assert_array_equal(ra[4]["true_class"], rb[4]["true_class"])
+
+
+@pytest.fixture(scope="module")
+def quick_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("envdata") / "quick"
+    build_dataset(QUICK, out, workers=1)
+    return out
+
+
+def test_replay_mode_serves_stored_episodes_and_passes_the_checkers(quick_dataset):
+    env = gym.make("gear_env:GearDiagnosis-v0", observation="stft", dataset=str(quick_dataset), split="train")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=True)
+    obs, info = env.reset(seed=3)
+    # The replayed observation equals the one computed from the stored scenario re-simulated.
+    from gear_env import Scenario
+
+    live = gym.make("gear_env:GearDiagnosis-v0", observation="stft", sampler=FAST)
+    live_obs, _ = live.reset(seed=0, options={"scenario": Scenario.from_json(info["scenario_json"])})
+    np.testing.assert_array_equal(obs, live_obs)
+
+
+def test_memory_stays_flat_over_10000_episodes(quick_dataset):
+    env = gym.make("gear_env:GearDiagnosis-v0", observation="spectrum", dataset=str(quick_dataset))
+    env.reset(seed=0)
+    for _ in range(200):
+        env.reset()
+        env.step(0)
+    tracemalloc.start()
+    before = tracemalloc.take_snapshot()
+    for _ in range(10_000):
+        env.reset()
+        env.step(1)
+    after = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    growth = sum(s.size_diff for s in after.compare_to(before, "filename"))
+    assert growth < 1_000_000, f"memory grew by {growth} bytes over 10,000 episodes"
+
+
+def test_sb3_agents_train_on_both_envs(quick_dataset):
+    from stable_baselines3 import PPO
+
+    env = gym.make("gear_env:GearDiagnosis-v0", observation="spectrum", dataset=str(quick_dataset))
+    PPO("MlpPolicy", env, n_steps=256, batch_size=64, n_epochs=2, seed=0).learn(1024)
+    active = gym.make("gear_env:GearActiveDiagnosis-v0", observation="spectrum",
+                      sampler={"duration_s": 0.1, "channels": ["y1", "y2"]}, max_windows=3)
+    PPO("MultiInputPolicy", active, n_steps=64, batch_size=32, n_epochs=1, seed=0).learn(128)
+
+
+def test_active_env_budget_truncation_and_channels():
+    env = make("GearActiveDiagnosis-v0", observation="spectrum", max_windows=2, window_cost=0.1)
+    obs, info = env.reset(seed=1)
+    assert obs["budget"][0] == 0.5 and info["windows_used"] == 1
+    k = 2  # binary classes; action k asks for the next window on channel 0
+    obs, reward, terminated, truncated, info = env.step(k)
+    assert reward == pytest.approx(-0.1) and not terminated and not truncated and obs["budget"][0] == 1.0
+    obs, reward, terminated, truncated, info = env.step(k)  # the budget is spent
+    assert truncated and not terminated and reward == pytest.approx(-0.1)
+    env.reset(seed=1)
+    _, reward, terminated, _, info = env.step(info["true_class"])
+    assert terminated and reward == 0.0 and info["correct"]
+
+
+def test_render_rgb_array():
+    env = make("GearDiagnosis-v0", observation="spectrum", render_mode="rgb_array")
+    env.reset(seed=0)
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3 and image.std() > 0
+
+
+@pytest.mark.filterwarnings("ignore:.*render_mode='ascii' that is not in the possible render_modes")
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(observation="wavelet"), r"observation = 'wavelet' must be one of"),
+    (dict(observation=[]), r"observation = \[\] must be a kind or a non-empty list"),
+    (dict(classes="none"), r"classes = 'none' must be one of"),
+    (dict(costs=[[0, -1], [5, 0]]), r"costs must be a 2 x 2 matrix of finite, non-negative numbers"),
+    (dict(costs=[[0, 1, 2]]), r"costs must be a 2 x 2 matrix"),
+    (dict(sampler={"duration_s": -1.0}), r"ScenarioSampler.duration_s = -1.0 is outside"),
+    (dict(render_mode="ascii"), r"render_mode = 'ascii' must be None or one of"),
+])
+def test_bad_configuration_raises_naming_the_argument(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("gear_env:GearDiagnosis-v0", **kwargs)
+
+
+def test_bad_active_configuration():
+    with pytest.raises(ValueError, match=r"max_windows = 0 must be an integer >= 1"):
+        gym.make("gear_env:GearActiveDiagnosis-v0", max_windows=0)
+    with pytest.raises(ValueError, match=r"window_cost = -0.5 must be a finite number >= 0"):
+        gym.make("gear_env:GearActiveDiagnosis-v0", window_cost=-0.5)
+    with pytest.raises(ValueError, match=r"num_envs = 0 must be an integer >= 1"):
+        gym.make_vec("gear_env:GearDiagnosis-v0", num_envs=0, vectorization_mode="vector_entry_point")
