@@ -124,6 +124,16 @@ def _dataset_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _benchmark(args: argparse.Namespace) -> int:
+    from gear_env.benchmark import markdown, run_benchmark
+
+    result = run_benchmark(args.out, "full" if args.full else "quick", workers=args.workers)
+    print(markdown(result))
+    print(f"dataset {result['build_s']:.0f} s, training {result['train_s']:.0f} s; results.json, results.md and "
+          f"figures in {args.out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="gear-env",
@@ -173,6 +183,17 @@ def main(argv: list[str] | None = None) -> int:
     sam.add_argument("--out", required=True, help="output folder")
     sam.add_argument("--sampler", help="JSON file of ScenarioSampler fields to change from the defaults")
     sam.set_defaults(func=_sample)
+    bench = sub.add_parser(
+        "benchmark", help="the feature benchmark: accuracy in and out of distribution per feature",
+        formatter_class=raw,
+        description="Build (or reuse) the out-of-distribution dataset, train the same classifier on every stored "
+        "feature over 3 seeds, and report balanced accuracy on the training loads and on unseen loads.",
+        epilog="examples:\n  gear-env benchmark --out results/benchmark\n"
+        "  gear-env benchmark --full --out results/benchmark-full --workers 2")
+    bench.add_argument("--out", default="results/benchmark", help="output folder (default: %(default)s)")
+    bench.add_argument("--full", action="store_true", help="the full preset (ood-load) instead of quick (ood-quick)")
+    bench.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
+    bench.set_defaults(func=_benchmark)
     data = sub.add_parser("dataset", help="build datasets from recipes and inspect them",
                           description="Datasets: build a recipe into a Zarr store, or describe a built one.")
     dsub = data.add_subparsers(dest="dataset_command", required=True)

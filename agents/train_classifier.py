@@ -1,0 +1,76 @@
+"""Train a torch classifier on one stored feature of a built dataset.
+
+CleanRL-style: every setting is a field of ``Args`` (each a command-line flag), seeding is in one
+place (``gear_env.learn.train_classifier``), losses go to TensorBoard, and the model, its config
+and its metrics are saved to ``--out``.
+
+    python agents/train_classifier.py --dataset results/data/quick --feature swvd --out results/models/swvd
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from gear_env.learn import save_model, train_classifier
+
+
+@dataclass
+class Args:
+    dataset: str = "results/data/quick"
+    """a built dataset folder (gear-env dataset build ...)"""
+    feature: str = "swvd"
+    """the stored feature to learn from"""
+    target: str = "faulty"
+    """'faulty' (healthy/faulty) or 'fault_type' (healthy + fault kinds)"""
+    out: str = "results/models/swvd"
+    """where model.pt, config.json and the TensorBoard logs go"""
+    seed: int = 0
+    epochs: int = 15
+    batch_size: int = 32
+    lr: float = 2e-3
+    train_split: str = "train"
+    eval_splits: str = "validation,test"
+    """comma-separated splits evaluated after training"""
+    shuffle_labels: bool = False
+    """permute the training labels: a control that must stay at chance"""
+
+
+def parse(argv: list[str] | None = None) -> Args:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(Args):
+        if f.type in ("bool", bool):
+            parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true")
+        else:
+            kind = {"int": int, "float": float}.get(str(f.type), str)
+            parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default)
+    return Args(**vars(parser.parse_args(argv)))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse(argv)
+    from torch.utils.tensorboard import SummaryWriter
+
+    out = Path(args.out)
+    writer = SummaryWriter(str(out / "tensorboard"))
+    writer.add_text("args", json.dumps(dataclasses.asdict(args)))
+    splits = tuple(s for s in args.eval_splits.split(",") if s)
+    model, record = train_classifier(
+        args.dataset, args.feature, target=args.target, seed=args.seed, epochs=args.epochs,
+        batch_size=args.batch_size, lr=args.lr, train_split=args.train_split, eval_splits=splits,
+        shuffle_labels=args.shuffle_labels, log=lambda epoch, h: writer.add_scalar("train/loss", h["loss"], epoch))
+    for split, m in record["metrics"].items():
+        writer.add_scalar(f"{split}/balanced_accuracy", m["balanced_accuracy"], args.epochs)
+    writer.close()
+    save_model(model, out, record)
+    summary = {split: {k: m[k] for k in ("accuracy", "balanced_accuracy")} for split, m in record["metrics"].items()}
+    print(json.dumps({"out": str(out), "parameters": record["parameters"],
+                      "train_samples_per_s": round(record["train_samples_per_s"], 1), "metrics": summary}))
+    return record
+
+
+if __name__ == "__main__":
+    main()

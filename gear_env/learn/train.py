@@ -1,0 +1,141 @@
+"""Training and evaluating a ``FeatureClassifier`` on one stored feature of a built dataset."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from gear_env.data.read import FAULT_CLASSES, DatasetSplit
+from gear_env.learn.metrics import classification_metrics
+from gear_env.learn.models import FeatureClassifier, device
+
+__all__ = ["load_model", "load_split", "predict", "prepare", "save_model", "train_classifier"]
+
+TARGETS = {"faulty": ("healthy", "faulty"), "fault_type": FAULT_CLASSES}
+
+
+def prepare(x: np.ndarray, scale: str) -> np.ndarray:
+    """Network input of a batch (n, *shape): log10 magnitude for linear-scale features (dB ones are
+    logarithmic already), then zero mean and unit deviation per sample."""
+    x = np.asarray(x, dtype=np.float64)
+    if scale != "dB":
+        top = np.abs(x).reshape(len(x), -1).max(axis=1).reshape((-1,) + (1,) * (x.ndim - 1))
+        x = np.log10(np.maximum(np.abs(x), 1e-9 * np.maximum(top, 1e-300)))
+    axes = tuple(range(1, x.ndim))
+    std = x.std(axis=axes, keepdims=True)
+    return ((x - x.mean(axis=axes, keepdims=True)) / np.where(std > 0, std, 1.0)).astype(np.float32)
+
+
+def load_split(path: str | Path, split: str, feature: str, target: str = "faulty"):
+    """(inputs float32 (n, *shape), targets int64, class names, labels dict) of one split."""
+    if target not in TARGETS:
+        raise ValueError(f"target = {target!r} must be one of {list(TARGETS)}")
+    data = DatasetSplit(path, split)
+    raw = data.signals[:] if feature == "signals" else data.feature(feature)[:]  # raises if not stored
+    params = data.store.manifest["features"][feature]["params"] if feature != "signals" else {}
+    labels = data.labels()
+    classes = TARGETS[target]
+    if target == "faulty":
+        y = labels["faulty"].astype(np.int64)
+    else:
+        y = np.array([classes.index(t) for t in labels["fault_type"]], dtype=np.int64)
+    return prepare(raw, params.get("scale", "linear")), y, list(classes), labels
+
+
+def predict(model: nn.Module, x: np.ndarray, batch_size: int = 256) -> np.ndarray:
+    """Class probabilities (n, k) in float64, batch by batch, without gradients."""
+    model.eval()
+    dev = next(model.parameters()).device
+    out = []
+    with torch.no_grad():
+        for s in range(0, len(x), batch_size):
+            logits = model(torch.from_numpy(x[s: s + batch_size]).to(dev))
+            out.append(torch.softmax(logits.double(), dim=1).cpu().numpy())
+    return np.concatenate(out) if out else np.zeros((0, model.n_classes))
+
+
+def train_classifier(dataset: str | Path, feature: str, *, target: str = "faulty", seed: int = 0, epochs: int = 15,
+                     batch_size: int = 32, lr: float = 2e-3, train_split: str = "train",
+                     eval_splits: tuple[str, ...] = (), shuffle_labels: bool = False,
+                     log: Callable[[int, dict], None] | None = None) -> tuple[FeatureClassifier, dict[str, Any]]:
+    """Train on ``train_split`` and evaluate on ``eval_splits``.
+
+    Seeding is in one place: ``seed`` drives the weights' initialization and the batch order.
+    ``shuffle_labels`` permutes the training labels (a control that must stay at chance).
+    Returns the model (on the CPU) and a record: the config, per-epoch losses, samples/s and
+    the metrics of every evaluated split.
+    """
+    for name, value in (("epochs", epochs), ("batch_size", batch_size)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} = {value!r} must be an integer >= 1")
+    if not lr > 0:
+        raise ValueError(f"lr = {lr!r} must be > 0")
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    x, y, classes, _ = load_split(dataset, train_split, feature, target)
+    if shuffle_labels:
+        y = rng.permutation(y)
+    dev = device()
+    model = FeatureClassifier(x.shape[1:], len(classes)).to(dev)
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    loss_fn = nn.CrossEntropyLoss()
+    xt, yt = torch.from_numpy(x), torch.from_numpy(y)
+    history = []
+    t0 = time.perf_counter()
+    for epoch in range(epochs):
+        model.train()
+        order = rng.permutation(len(x))
+        total = 0.0
+        for s in range(0, len(x), batch_size):
+            idx = torch.from_numpy(order[s: s + batch_size])
+            optimizer.zero_grad()
+            loss = loss_fn(model(xt[idx].to(dev)), yt[idx].to(dev))
+            loss.backward()
+            optimizer.step()
+            total += float(loss.detach()) * len(idx)
+        history.append({"epoch": epoch, "loss": total / len(x)})
+        if log:
+            log(epoch, history[-1])
+    seconds = time.perf_counter() - t0
+    model = model.cpu()
+    record: dict[str, Any] = {
+        "config": {"dataset": str(dataset), "feature": feature, "target": target, "seed": seed, "epochs": epochs,
+                   "batch_size": batch_size, "lr": lr, "train_split": train_split, "shuffle_labels": shuffle_labels,
+                   "input_shape": list(x.shape[1:]), "classes": classes},
+        "parameters": sum(p.numel() for p in model.parameters()),
+        "history": history,
+        "train_samples_per_s": epochs * len(x) / seconds,
+        "metrics": {},
+    }
+    for split in eval_splits:
+        xe, ye, _, _ = load_split(dataset, split, feature, target)
+        record["metrics"][split] = classification_metrics(predict(model, xe), ye, classes)
+    return model, record
+
+
+def save_model(model: FeatureClassifier, out: str | Path, record: dict[str, Any]) -> None:
+    """``model.pt`` (weights) and ``config.json`` (the record, metrics included) into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), out / "model.pt")
+    (out / "config.json").write_text(json.dumps(record, indent=2) + "\n")
+
+
+def load_model(out: str | Path) -> tuple[FeatureClassifier, dict[str, Any]]:
+    """The model and record ``save_model`` wrote."""
+    out = Path(out)
+    if not (out / "model.pt").is_file() or not (out / "config.json").is_file():
+        raise ValueError(f"{out} holds no saved model (model.pt and config.json)")
+    record = json.loads((out / "config.json").read_text())
+    cfg = record["config"]
+    model = FeatureClassifier(tuple(cfg["input_shape"]), len(cfg["classes"]))
+    model.load_state_dict(torch.load(out / "model.pt", map_location="cpu", weights_only=True))
+    model.eval()
+    return model, record
