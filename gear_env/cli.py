@@ -134,6 +134,30 @@ def _benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _diagnose(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from gear_env.diagnose import diagnose, read_record
+
+    try:
+        teeth = tuple(int(v) for v in args.teeth.split(","))
+    except ValueError:
+        teeth = ()
+    if len(teeth) != 2 or min(teeth) < 1:
+        raise ValueError(f"--teeth = {args.teeth!r} must be two positive integers Z1,Z2 (e.g. 20,40)")
+    try:
+        speed: float | np.ndarray = float(args.shaft_speed)
+    except ValueError:
+        speed = read_record(args.shaft_speed, 0)  # a file of tachometer pulse times [s]
+    result = diagnose(read_record(args.signal, args.channel), fs_Hz=args.fs, teeth=teeth, shaft_speed=speed,
+                      model_dir=args.model)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['diagnosis']} (probability {result['probability']:.3f}, {result['windows']} window(s))")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="gear-env",
@@ -183,6 +207,22 @@ def main(argv: list[str] | None = None) -> int:
     sam.add_argument("--out", required=True, help="output folder")
     sam.add_argument("--sampler", help="JSON file of ScenarioSampler fields to change from the defaults")
     sam.set_defaults(func=_sample)
+    diag = sub.add_parser(
+        "diagnose", help="diagnose a measured vibration record with a trained classifier", formatter_class=raw,
+        description="Cut the record into windows of the model's length, compute the model's feature, and print "
+        "the class with its probability (averaged over the windows).",
+        epilog="examples:\n  gear-env diagnose record.csv --fs 20000 --teeth 20,40 --shaft-speed 1320 "
+        "--model results/models/swvd\n  gear-env diagnose record.npy --channel 1 --fs 20000 --teeth 20,40 "
+        "--shaft-speed tacho.csv --model results/models/order --json")
+    diag.add_argument("signal", help="CSV (columns, optional header) or NPY ((n,) or (n, channels)) file")
+    diag.add_argument("--fs", type=float, required=True, help="sampling rate [Hz]")
+    diag.add_argument("--teeth", required=True, help="pinion and wheel teeth, Z1,Z2")
+    diag.add_argument("--shaft-speed", required=True,
+                      help="pinion shaft speed [rpm], or a file of tacho pulse times [s]")
+    diag.add_argument("--model", required=True, help="folder written by agents/train_classifier.py")
+    diag.add_argument("--channel", default="0", help="column index or name (default 0)")
+    diag.add_argument("--json", action="store_true", help="print JSON")
+    diag.set_defaults(func=_diagnose)
     bench = sub.add_parser(
         "benchmark", help="the feature benchmark: accuracy in and out of distribution per feature",
         formatter_class=raw,

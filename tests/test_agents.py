@@ -37,6 +37,11 @@ kind = "stft"
 window_length = 256
 hop = 64
 band_Hz = [0.0, 8000.0]
+[features.order]
+kind = "order"
+samples_per_rev = 128
+revolutions = 2
+max_order = 60.0
 """
 
 
@@ -112,3 +117,47 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     for name in ("results.json", "results.md", "accuracy.png", "confusion.png", "hardest.png"):
         assert (tmp_path / "bench" / name).stat().st_size > 100
     assert "| swvd |" in (tmp_path / "bench" / "results.md").read_text()
+
+
+def test_diagnose_cli_equals_the_in_memory_pipeline_and_rejects_bad_records(easy, tmp_path, capsys):
+    import numpy as np
+
+    from gear_env import ConstantLoad, Scenario, Sensor, ToothBreakage, simulate
+    from gear_env.cli import main
+    from gear_env.diagnose import diagnose
+
+    for feature in ("spectrum", "order"):
+        run_script("train_classifier", ["--dataset", str(easy), "--feature", feature, "--out",
+                                        str(tmp_path / feature), "--epochs", "5", "--eval-splits", ""])
+    r = simulate(Scenario(load=ConstantLoad(20.5), fault=ToothBreakage("pinion", 2, 1.0), duration_s=0.45,
+                          sensor=Sensor(channels=("x1", "y1"), snr_dB=35.0), seed=4))
+    csv = tmp_path / "record.csv"
+    np.savetxt(csv, r.acceleration.T, delimiter=",", header="x1,y1", comments="")
+    rpm = float(r.speed_rpm.mean())
+    for feature in ("spectrum", "order"):
+        expected = diagnose(r.channel("y1"), fs_Hz=20000.0, teeth=(20, 40), shaft_speed=rpm,
+                            model_dir=tmp_path / feature)
+        assert expected["windows"] == 3
+        capsys.readouterr()
+        assert main(["diagnose", str(csv), "--channel", "y1", "--fs", "20000", "--teeth", "20,40",
+                     "--shaft-speed", str(rpm), "--model", str(tmp_path / feature), "--json"]) == 0
+        assert json.loads(capsys.readouterr().out) == expected
+    assert expected["diagnosis"] in ("healthy", "faulty") and 0.5 <= expected["probability"] <= 1.0
+    short = tmp_path / "short.npy"
+    np.save(short, r.channel("y1")[:1000])
+    bad_nan = tmp_path / "nan.csv"
+    bad_nan.write_text("y1\n1.0\nnan\n2.0\n")
+    model = ["--model", str(tmp_path / "spectrum")]
+    ok = ["--fs", "20000", "--teeth", "20,40", "--shaft-speed", "1300"]
+    for argv, message in (
+        ([str(csv), "--channel", "z9", *ok], "--channel = 'z9' is not a column"),
+        ([str(bad_nan), *ok], "contains NaN or inf"),
+        ([str(short), *ok], "one window needs 3000"),
+        ([str(csv), "--fs", "25000", *ok[2:]], "does not match the model's sampling"),
+        ([str(csv), *ok[:2], "--teeth", "21,40", *ok[4:]], "does not match the model's gearbox"),
+        ([str(csv), *ok[:2], "--teeth", "20", *ok[4:]], "must be two positive integers"),
+        ([str(tmp_path / "missing.csv"), *ok], "does not exist"),
+    ):
+        assert main(["diagnose", *argv, *model]) == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err

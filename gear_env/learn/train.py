@@ -105,10 +105,18 @@ def train_classifier(dataset: str | Path, feature: str, *, target: str = "faulty
             log(epoch, history[-1])
     seconds = time.perf_counter() - t0
     model = model.cpu()
+    data = DatasetSplit(dataset, train_split)
+    manifest = data.store.manifest
+    gearbox = data.scenario(0).transmission.gearbox
     record: dict[str, Any] = {
         "config": {"dataset": str(dataset), "feature": feature, "target": target, "seed": seed, "epochs": epochs,
                    "batch_size": batch_size, "lr": lr, "train_split": train_split, "shuffle_labels": shuffle_labels,
                    "input_shape": list(x.shape[1:]), "classes": classes},
+        # What a measured signal must match to be diagnosed with this model (gear_env.diagnose).
+        "signal": {"feature_params": manifest["features"][feature]["params"] if feature != "signals" else None,
+                   "sample_rate_Hz": manifest["sample_rate_Hz"],
+                   "window_samples": int(round(manifest["duration_s"] * manifest["sample_rate_Hz"])),
+                   "teeth": [gearbox.pinion_teeth, gearbox.wheel_teeth]},
         "parameters": sum(p.numel() for p in model.parameters()),
         "history": history,
         "train_samples_per_s": epochs * len(x) / seconds,
