@@ -161,3 +161,24 @@ def test_diagnose_cli_equals_the_in_memory_pipeline_and_rejects_bad_records(easy
         assert main(["diagnose", *argv, *model]) == 2
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err
+
+
+def test_sb3_agents_train_evaluate_and_save(easy_signals, tmp_path):
+    result = run_script("train_sb3", ["--dataset", str(easy_signals), "--eval-split", "test", "--timesteps", "512",
+                                      "--eval-episodes", "50", "--out", str(tmp_path / "ppo")])
+    ev = result["evaluation"]
+    assert ev["episodes"] == 50 and 0.0 <= ev["accuracy"] <= 1.0 and ev["mean_windows"] == 1.0
+    assert (tmp_path / "ppo" / "model.zip").is_file() and (tmp_path / "ppo" / "result.json").is_file()
+    active = run_script("train_sb3", ["--env", "GearActiveDiagnosis-v0", "--algo", "dqn", "--window-s", "0.1",
+                                      "--max-windows", "2", "--timesteps", "300", "--eval-episodes", "10",
+                                      "--out", str(tmp_path / "dqn")])
+    assert 1.0 <= active["evaluation"]["mean_windows"] <= 2.0
+
+
+@pytest.fixture(scope="module")
+def easy_signals(tmp_path_factory) -> Path:
+    base = tmp_path_factory.mktemp("easy_signals")
+    recipe = base / "easy.toml"
+    recipe.write_text(EASY.replace('chunk_size = 16', 'chunk_size = 16\nstore_signals = true'))
+    build_dataset(recipe, base / "data", workers=1)
+    return base / "data"

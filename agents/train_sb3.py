@@ -1,0 +1,111 @@
+"""Train a Stable-Baselines3 agent on a gear_env environment, evaluate it, save it.
+
+CleanRL-style: every setting is a field of ``Args`` (each a command-line flag); the seed goes
+to the env and the agent in one place; SB3 writes TensorBoard logs; the model, its config and
+the evaluation (accuracy of the final decisions, mean reward, mean number of measurement
+windows used) are saved to ``--out``.
+
+    python agents/train_sb3.py --env GearDiagnosis-v0 --observation spectrum --dataset results/benchmark/data
+    python agents/train_sb3.py --env GearActiveDiagnosis-v0 --observation spectrum --algo dqn --window-s 0.1
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import gear_env  # noqa: F401 - registers the envs
+
+
+@dataclass
+class Args:
+    env: str = "GearDiagnosis-v0"
+    """GearDiagnosis-v0 or GearActiveDiagnosis-v0"""
+    algo: str = "ppo"
+    """ppo or dqn"""
+    observation: str = "spectrum"
+    dataset: str = ""
+    """GearDiagnosis-v0 only: replay episodes from this dataset (train split) instead of simulating"""
+    eval_split: str = "test"
+    """with --dataset: the split the agent is evaluated on"""
+    window_s: float = 0.25
+    """window length when simulating [s]"""
+    max_windows: int = 3
+    """GearActiveDiagnosis-v0: the budget"""
+    timesteps: int = 4096
+    eval_episodes: int = 200
+    seed: int = 0
+    out: str = "results/agents/ppo"
+
+
+def parse(argv: list[str] | None = None) -> Args:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(Args):
+        kind = {"int": int, "float": float}.get(str(f.type), str)
+        parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default)
+    return Args(**vars(parser.parse_args(argv)))
+
+
+def make_env(args: Args, split: str | None = None) -> gym.Env:
+    kwargs: dict = {"observation": args.observation}
+    if args.env == "GearActiveDiagnosis-v0":
+        kwargs |= {"sampler": {"duration_s": args.window_s}, "max_windows": args.max_windows}
+    elif args.dataset:
+        kwargs |= {"dataset": args.dataset, "split": split or "train"}
+    else:
+        kwargs |= {"sampler": {"duration_s": args.window_s}}
+    return gym.make(f"gear_env:{args.env}", **kwargs)
+
+
+def evaluate(model, env: gym.Env, episodes: int, seed: int) -> dict:
+    """Accuracy of the decisions, mean episode reward and mean windows used over ``episodes``."""
+    correct, rewards, windows = [], [], []
+    obs, info = env.reset(seed=seed)
+    for _ in range(episodes):
+        total, done = 0.0, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            done = terminated or truncated
+        correct.append(bool(info.get("correct", False)))
+        rewards.append(total)
+        windows.append(int(info.get("windows_used", 1)))
+        obs, info = env.reset()
+    return {"episodes": episodes, "accuracy": float(np.mean(correct)), "mean_reward": float(np.mean(rewards)),
+            "mean_windows": float(np.mean(windows))}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse(argv)
+    from stable_baselines3 import DQN, PPO
+
+    if args.algo not in ("ppo", "dqn"):
+        raise SystemExit(f"--algo = {args.algo!r} must be ppo or dqn")
+    env = make_env(args)
+    out = Path(args.out)
+    policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else (
+        "CnnPolicy" if len(env.observation_space.shape) == 3 else "MlpPolicy")
+    if args.algo == "ppo":
+        model = PPO(policy, env, n_steps=256, batch_size=64, seed=args.seed, tensorboard_log=str(out / "tensorboard"))
+    else:
+        model = DQN(policy, env, learning_starts=256, buffer_size=20_000, seed=args.seed,
+                    tensorboard_log=str(out / "tensorboard"))
+    model.learn(total_timesteps=args.timesteps)
+    result = {"args": dataclasses.asdict(args),
+              "evaluation": evaluate(model, make_env(args, args.eval_split), args.eval_episodes, args.seed + 1)}
+    out.mkdir(parents=True, exist_ok=True)
+    model.save(out / "model.zip")
+    (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result["evaluation"]))
+    return result
+
+
+if __name__ == "__main__":
+    main()
