@@ -5,11 +5,11 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import dataclass
 
 from gear_env.learn import classification_metrics, load_model, load_split
+from gear_env.learn.args import parse_args
 from gear_env.learn.train import predict
 
 
@@ -22,11 +22,7 @@ class Args:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default=Args.model)
-    parser.add_argument("--dataset", default=Args.dataset)
-    parser.add_argument("--split", default=Args.split)
-    args = Args(**vars(parser.parse_args(argv)))
+    args = parse_args(Args, argv, __doc__.splitlines()[0])
     model, record = load_model(args.model)
     cfg = record["config"]
     x, y, classes, _ = load_split(args.dataset, args.split, cfg["feature"], cfg["target"])

@@ -9,13 +9,13 @@ and its metrics are saved to ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from gear_env.learn import save_model, train_classifier
+from gear_env.learn.args import parse_args
 
 
 @dataclass
@@ -39,19 +39,8 @@ class Args:
     """permute the training labels: a control that must stay at chance"""
 
 
-def parse(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        if f.type in ("bool", bool):
-            parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true")
-        else:
-            kind = {"int": int, "float": float}.get(str(f.type), str)
-            parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default)
-    return Args(**vars(parser.parse_args(argv)))
-
-
 def main(argv: list[str] | None = None) -> dict:
-    args = parse(argv)
+    args = parse_args(Args, argv, __doc__.splitlines()[0])
     from torch.utils.tensorboard import SummaryWriter
 
     out = Path(args.out)

@@ -11,7 +11,6 @@ windows used) are saved to ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import gear_env  # noqa: F401 - registers the envs
+from gear_env.learn.args import parse_args
 
 
 @dataclass
@@ -42,14 +42,6 @@ class Args:
     eval_episodes: int = 200
     seed: int = 0
     out: str = "results/agents/ppo"
-
-
-def parse(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        kind = {"int": int, "float": float}.get(str(f.type), str)
-        parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default)
-    return Args(**vars(parser.parse_args(argv)))
 
 
 def make_env(args: Args, split: str | None = None) -> gym.Env:
@@ -83,7 +75,7 @@ def evaluate(model, env: gym.Env, episodes: int, seed: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    args = parse(argv)
+    args = parse_args(Args, argv, __doc__.splitlines()[0])
     from stable_baselines3 import DQN, PPO
 
     if args.algo not in ("ppo", "dqn"):
