@@ -17,10 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 
 import gear_env  # noqa: F401 - registers the envs
 from gear_env.learn.args import parse_args
+from gear_env.learn.rl import evaluate_agent, make_agent
 
 
 @dataclass
@@ -55,43 +55,14 @@ def make_env(args: Args, split: str | None = None) -> gym.Env:
     return gym.make(f"gear_env:{args.env}", **kwargs)
 
 
-def evaluate(model, env: gym.Env, episodes: int, seed: int) -> dict:
-    """Accuracy of the decisions, mean episode reward and mean windows used over ``episodes``."""
-    correct, rewards, windows = [], [], []
-    obs, info = env.reset(seed=seed)
-    for _ in range(episodes):
-        total, done = 0.0, False
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += float(reward)
-            done = terminated or truncated
-        correct.append(bool(info.get("correct", False)))
-        rewards.append(total)
-        windows.append(int(info.get("windows_used", 1)))
-        obs, info = env.reset()
-    return {"episodes": episodes, "accuracy": float(np.mean(correct)), "mean_reward": float(np.mean(rewards)),
-            "mean_windows": float(np.mean(windows))}
-
-
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(Args, argv, __doc__.splitlines()[0])
-    from stable_baselines3 import DQN, PPO
-
-    if args.algo not in ("ppo", "dqn"):
-        raise SystemExit(f"--algo = {args.algo!r} must be ppo or dqn")
     env = make_env(args)
     out = Path(args.out)
-    policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else (
-        "CnnPolicy" if len(env.observation_space.shape) == 3 else "MlpPolicy")
-    if args.algo == "ppo":
-        model = PPO(policy, env, n_steps=256, batch_size=64, seed=args.seed, tensorboard_log=str(out / "tensorboard"))
-    else:
-        model = DQN(policy, env, learning_starts=256, buffer_size=20_000, seed=args.seed,
-                    tensorboard_log=str(out / "tensorboard"))
+    model = make_agent(env, args.algo, args.seed, tensorboard_log=str(out / "tensorboard"))
     model.learn(total_timesteps=args.timesteps)
     result = {"args": dataclasses.asdict(args),
-              "evaluation": evaluate(model, make_env(args, args.eval_split), args.eval_episodes, args.seed + 1)}
+              "evaluation": evaluate_agent(model, make_env(args, args.eval_split), args.eval_episodes, args.seed + 1)}
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "model.zip")
     (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")

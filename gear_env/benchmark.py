@@ -13,12 +13,13 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gear_env.data import build_dataset, open_split
+from gear_env.data import build_dataset, load_recipe, open_split
 from gear_env.learn import train_classifier
 from gear_env.learn.train import load_split, predict
 
@@ -26,9 +27,12 @@ __all__ = ["PRESETS", "run_benchmark"]
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = {
-    "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2), "epochs": 15},
-    "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2), "epochs": 20},
+    "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2), "epochs": 15,
+              "agent_steps": 4096, "agent_episodes": 128, "active_steps": 1024, "active_episodes": 64},
+    "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2), "epochs": 20,
+             "agent_steps": 8192, "agent_episodes": 256, "active_steps": 2048, "active_episodes": 128},
 }
+ACTIVE_WINDOW_S, ACTIVE_MAX_WINDOWS = 0.1, 3
 T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 8: 2.365, 10: 2.262}
 
 
@@ -42,11 +46,14 @@ def _interval(values: list[float]) -> tuple[float, float]:
 
 
 def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path | None = None,
-                  workers: int | None = None, log=print) -> dict[str, Any]:
-    """Run a preset (or a given recipe with the preset's seeds and epochs) and write the results."""
+                  workers: int | None = None, settings: dict | None = None, log=print) -> dict[str, Any]:
+    """Run a preset and write the results; ``recipe`` and ``settings`` (keys of ``PRESETS``) replace parts of it."""
     if preset not in PRESETS:
         raise ValueError(f"preset = {preset!r} must be one of {list(PRESETS)}")
-    cfg = PRESETS[preset]
+    unknown = set(settings or {}) - set(PRESETS[preset])
+    if unknown:
+        raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
+    cfg = PRESETS[preset] | (settings or {})
     recipe = Path(recipe) if recipe else ROOT / "datasets" / cfg["recipe"]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -72,14 +79,55 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
                          "parameters": per_seed[0]["parameters"],
                          "train_samples_per_s": float(np.mean([r["train_samples_per_s"] for r in per_seed]))}
     train_s = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    agents = _agents(load_recipe(recipe), data, cfg, log)
+    agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipe": str(recipe), "seeds": list(cfg["seeds"]), "epochs": cfg["epochs"],
-              "splits": store.manifest["splits"], "build_s": build_s, "train_s": train_s, "features": rows,
+              "splits": store.manifest["splits"], "build_s": build_s, "train_s": train_s, "agents_s": agents_s,
+              "features": rows, "agents": agents,
               "runs": {f: [{k: r[k] for k in ("config", "metrics", "parameters")} for r in rs]
                        for f, rs in records.items()}}
     (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / "results.md").write_text(markdown(result))
     _figures(result, data, out)
     return result
+
+
+def _agents(recipe, data: Path, cfg: dict, log) -> dict[str, Any]:
+    """SB3 PPO agents, per seed: on GearDiagnosis-v0 replayed from the dataset (one window, spectrum), and on
+    GearActiveDiagnosis-v0 simulated from each split's sampler (windows of 0.1 s, up to 3, spectrum)."""
+    import gymnasium as gym
+
+    from gear_env.learn.rl import evaluate_agent, make_agent
+
+    def one_shot(split: str) -> gym.Env:
+        return gym.make("gear_env:GearDiagnosis-v0", observation="spectrum", dataset=str(data), split=split)
+
+    def active(split: str) -> gym.Env:
+        sampler = replace(recipe.splits[split].sampler, duration_s=ACTIVE_WINDOW_S)
+        return gym.make("gear_env:GearActiveDiagnosis-v0", observation="spectrum", sampler=sampler,
+                        max_windows=ACTIVE_MAX_WINDOWS)
+
+    out = {}
+    for name, make, steps, episodes in (
+            ("PPO, GearDiagnosis-v0 (spectrum, replay)", one_shot, cfg["agent_steps"], cfg["agent_episodes"]),
+            (f"PPO, GearActiveDiagnosis-v0 (spectrum, {ACTIVE_WINDOW_S} s windows, up to {ACTIVE_MAX_WINDOWS})",
+             active, cfg["active_steps"], cfg["active_episodes"])):
+        runs = []
+        for seed in cfg["seeds"]:
+            model = make_agent(make("train"), "ppo", seed)
+            model.learn(total_timesteps=steps)
+            runs.append({split: evaluate_agent(model, make(split), episodes, seed + 1)
+                         for split in ("validation", "test")})
+            log(f"{name} seed {seed}: in {runs[-1]['validation']['balanced_accuracy']:.3f}, "
+                f"out {runs[-1]['test']['balanced_accuracy']:.3f}, windows {runs[-1]['test']['mean_windows']:.2f}")
+        out[name] = {
+            "in_distribution": _interval([r["validation"]["balanced_accuracy"] for r in runs]),
+            "out_of_distribution": _interval([r["test"]["balanced_accuracy"] for r in runs]),
+            "mean_windows": _interval([r["test"]["mean_windows"] for r in runs]),
+            "timesteps": steps, "episodes": episodes, "runs": runs,
+        }
+    return out
 
 
 def markdown(result: dict[str, Any]) -> str:
@@ -90,6 +138,11 @@ def markdown(result: dict[str, Any]) -> str:
     for feature, row in result["features"].items():
         (mi, hi), (mo, ho) = row["in_distribution"], row["out_of_distribution"]
         lines.append(f"| {feature} | {mi:.3f} +- {hi:.3f} | {mo:.3f} +- {ho:.3f} | {row['parameters']:,} |")
+    lines += ["", "SB3 agents (balanced accuracy of their decisions; windows: measurement cost, test split):", "",
+              "| agent | in distribution | out of distribution | windows used |", "|---|---|---|---|"]
+    for name, row in result.get("agents", {}).items():
+        (mi, hi), (mo, ho), (mw, hw) = row["in_distribution"], row["out_of_distribution"], row["mean_windows"]
+        lines.append(f"| {name} | {mi:.3f} +- {hi:.3f} | {mo:.3f} +- {ho:.3f} | {mw:.2f} +- {hw:.2f} |")
     return "\n".join(lines) + "\n"
 
 

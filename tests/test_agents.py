@@ -108,8 +108,13 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
         text = text.replace(big, small)
     recipe = tmp_path / "tiny.toml"
     recipe.write_text(text)
-    result = run_benchmark(tmp_path / "bench", "quick", recipe=recipe, workers=1, log=lambda *_: None)
+    small = {"seeds": (0, 1), "epochs": 3, "agent_steps": 256, "agent_episodes": 16, "active_steps": 64,
+             "active_episodes": 4}
+    result = run_benchmark(tmp_path / "bench", "quick", recipe=recipe, workers=1, settings=small, log=lambda *_: None)
     assert set(result["features"]) == {"spectrum", "envelope", "stft", "swvd", "order"}
+    assert len(result["agents"]) == 2
+    for row in result["agents"].values():
+        assert 0.0 <= row["out_of_distribution"][0] <= 1.0 and 1.0 <= row["mean_windows"][0] <= 3.0
     for row in result["features"].values():
         for key in ("in_distribution", "out_of_distribution"):
             mean, half = row[key]
@@ -117,6 +122,8 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     for name in ("results.json", "results.md", "accuracy.png", "confusion.png", "hardest.png"):
         assert (tmp_path / "bench" / name).stat().st_size > 100
     assert "| swvd |" in (tmp_path / "bench" / "results.md").read_text()
+    with pytest.raises(ValueError, match=r"settings: unknown keys \['speed'\]"):
+        run_benchmark(tmp_path / "x", "quick", settings={"speed": 1})
 
 
 def test_diagnose_cli_equals_the_in_memory_pipeline_and_rejects_bad_records(easy, tmp_path, capsys):
