@@ -62,14 +62,15 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     store = build_dataset(recipe, data, workers=workers)
     build_s = time.perf_counter() - t0
     features = list(store.manifest["features"])
-    rows, records = {}, {}
+    rows, records, first_models = {}, {}, {}
     t1 = time.perf_counter()
     for feature in features:
         per_seed = []
         for seed in cfg["seeds"]:
-            _, rec = train_classifier(data, feature, seed=seed, epochs=cfg["epochs"],
-                                      eval_splits=("validation", "test"))
+            model, rec = train_classifier(data, feature, seed=seed, epochs=cfg["epochs"],
+                                          eval_splits=("validation", "test"))
             per_seed.append(rec)
+            first_models.setdefault(feature, model)  # the first seed's model shows the hardest cases
             log(f"{feature:10s} seed {seed}: in {rec['metrics']['validation']['balanced_accuracy']:.3f}, "
                 f"out {rec['metrics']['test']['balanced_accuracy']:.3f}")
         records[feature] = per_seed
@@ -89,7 +90,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
                        for f, rs in records.items()}}
     (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / "results.md").write_text(markdown(result))
-    _figures(result, data, out)
+    _figures(result, first_models, data, out)
     return result
 
 
@@ -146,7 +147,7 @@ def markdown(result: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _figures(result: dict[str, Any], data: Path, out: Path) -> None:
+def _figures(result: dict[str, Any], models: dict, data: Path, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -174,8 +175,9 @@ def _figures(result: dict[str, Any], data: Path, out: Path) -> None:
         ax.imshow(cm, cmap="Blues")
         for (i, j), v in np.ndenumerate(cm):
             ax.text(j, i, str(v), ha="center", va="center")
-        ax.set(title=f"{f} (seed 0, test)", xticks=[0, 1], yticks=[0, 1], xticklabels=["healthy", "faulty"],
-               yticklabels=["healthy", "faulty"], xlabel="declared", ylabel="true")
+        names = ["healthy", "faulty"]
+        ax.set(title=f"{f} (seed {result['seeds'][0]}, test)", xticks=[0, 1], yticks=[0, 1], xticklabels=names,
+               yticklabels=names, xlabel="declared", ylabel="true")
     fig.tight_layout()
     fig.savefig(out / "confusion.png", dpi=110)
     plt.close(fig)
@@ -187,9 +189,8 @@ def _figures(result: dict[str, Any], data: Path, out: Path) -> None:
     split = open_split(data, "test")
     fig, axes = plt.subplots(len(maps), 3, figsize=(10, 3 * len(maps)), squeeze=False)
     for row, f in zip(axes, maps, strict=True):
-        model, _ = train_classifier(data, f, seed=0, epochs=result["epochs"])
         xt, yt, _, _ = load_split(data, "test", f)
-        p = predict(model, xt)
+        p = predict(models[f], xt)
         wrong = np.flatnonzero(p.argmax(1) != yt)
         hardest = wrong[np.argsort(-p[wrong].max(1))][:3] if wrong.size else np.arange(min(3, len(yt)))
         axes_info = split.axes(f)

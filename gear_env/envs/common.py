@@ -49,7 +49,7 @@ class Diagnosis:
 
     def __init__(self, observation: str | Sequence[str] = "swvd", classes: str = "binary",
                  costs: Sequence[Sequence[float]] | None = None, sampler: ScenarioSampler | dict | None = None,
-                 dataset: str | None = None, split: str = "train", window_s: float | None = None):
+                 dataset: str | None = None, split: str = "train"):
         kinds = [observation] if isinstance(observation, str) else list(observation)
         if not kinds or len(set(kinds)) != len(kinds):
             raise ValueError(f"observation = {observation!r} must be a kind or a non-empty list of distinct kinds "
@@ -67,7 +67,7 @@ class Diagnosis:
             sampler = {"duration_s": m["duration_s"], "sample_rate_Hz": m["sample_rate_Hz"],
                        "channels": m["channels"]}
         self.sampler = _sampler(sampler)
-        self.window_s = self.sampler.duration_s if window_s is None else window_s
+        self.window_s = self.sampler.duration_s
         fs = self.sampler.sample_rate_Hz
         self.n = int(round(self.window_s * fs))
         channels = len(self.sampler.channels)

@@ -38,6 +38,7 @@ from gear_env.physics.dynamics import (
     ModalForm,
     mass_matrix,
     mesh_vector,
+    modal_static_deflection,
     rigid_body_mode,
     torque_direction,
 )
@@ -120,8 +121,8 @@ class CoupledForm:
 
     def static_deflection(self, mesh_stiffness_N_per_m: float, torque_Nm: float) -> np.ndarray:
         """Static modal displacement under balanced torques (no rigid-body part)."""
-        k = np.diag(self.lam) + mesh_stiffness_N_per_m * np.outer(self.u, self.u)
-        return np.linalg.lstsq(k, (self.g_motor + self.g_load) * torque_Nm, rcond=1e-12)[0]
+        force = (self.g_motor + self.g_load) * torque_Nm
+        return modal_static_deflection(self.lam, self.u, mesh_stiffness_N_per_m, force)
 
 
 def motor_array(motor: Motor) -> np.ndarray:

@@ -24,6 +24,7 @@ import scipy.linalg
 from gear_env.physics.params import Gearbox
 
 __all__ = [
+    "modal_static_deflection",
     "BEARING_DOFS",
     "DOF_NAMES",
     "ModalForm",
@@ -201,5 +202,11 @@ class ModalForm:
         minimum-norm solution has no rigid-body component because the modal
         coordinates are mass-orthonormal and T is orthogonal to that mode.
         """
-        k = np.diag(self.lam) + mesh_stiffness_N_per_m * np.outer(self.u, self.u)
-        return np.linalg.lstsq(k, self.g * motor_torque_Nm, rcond=1e-12)[0]
+        return modal_static_deflection(self.lam, self.u, mesh_stiffness_N_per_m, self.g * motor_torque_Nm)
+
+
+def modal_static_deflection(lam: np.ndarray, u: np.ndarray, mesh_stiffness_N_per_m: float,
+                            force: np.ndarray) -> np.ndarray:
+    """Minimum-norm solution of (diag(lam) + Kg u u^T) eta = force: no part along the free rotation."""
+    k = np.diag(lam) + mesh_stiffness_N_per_m * np.outer(u, u)
+    return np.linalg.lstsq(k, force, rcond=1e-12)[0]
