@@ -33,7 +33,7 @@ store_signals = false
 duration_s = 0.5
 
 [sampler.solver]
-max_frequency_error = 3e-4
+method = "exact"
 warmup_s = 0.05
 
 [splits.train]

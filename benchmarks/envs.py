@@ -32,7 +32,7 @@ store_signals = true
 [sampler]
 duration_s = 0.5
 [sampler.solver]
-max_frequency_error = 3e-4
+method = "exact"
 warmup_s = 0.05
 [splits.train]
 size = 128
@@ -53,7 +53,7 @@ def episodes_per_s(env, episodes: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=60, help="episodes for the simulated envs")
+    parser.add_argument("--episodes", type=int, default=320, help="episodes for each simulated env")
     parser.add_argument("--num-envs", type=int, default=32, help="sub-environments of the vector env")
     parser.add_argument("--json", metavar="PATH", help="also write the results as JSON")
     opts = parser.parse_args()

@@ -6,7 +6,8 @@ Measures, in one run:
 3. a naive Python/numpy Newmark loop in physical coordinates with numpy.linalg.solve per
    step (steps/s and the kernel's speed-up), checking that both give the same bearing
    accelerations to 1e-9 relative;
-4. end to end, ``simulate`` of 1 s of output: the paper's sawtooth, a healthy constant load,
+4. end to end, ``simulate`` of 1 s of output: the paper's sawtooth (Newmark at the default and
+   at 3e-4, and the exact solver), a healthy constant load,
    a sampled scenario with a tooth fault and sensor noise (target: within 1.5x of the
    healthy constant load), and the coupled motor mode.
 
@@ -25,7 +26,7 @@ from dataclasses import replace
 import numba
 import numpy as np
 
-from gear_env import ConstantLoad, Scenario, ScenarioSampler, Sensor, simulate
+from gear_env import ConstantLoad, Scenario, ScenarioSampler, Sensor, SolverSettings, simulate
 from gear_env.physics.dynamics import (
     BEARING_DOFS,
     ModalForm,
@@ -150,6 +151,8 @@ def main() -> None:
     faulty = sampler.sample(np.random.default_rng(0))  # a local tooth fault, 10-40 dB noise (sampler defaults)
     cases = {
         "sawtooth": Scenario(duration_s=e2e_s),
+        "sawtooth_newmark_3e-4": Scenario(duration_s=e2e_s, solver=SolverSettings(max_frequency_error=3e-4)),
+        "sawtooth_exact": Scenario(duration_s=e2e_s, solver=SolverSettings(method="exact")),
         "constant": Scenario(load=ConstantLoad(), sensor=Sensor(channels=("y1",)), duration_s=e2e_s),
         "sampled_fault_noise": faulty,
         "coupled": Scenario(duration_s=e2e_s, motor_model="coupled"),
@@ -157,17 +160,18 @@ def main() -> None:
     for case in cases.values():
         simulate(replace(case, duration_s=0.01))
     times = {name: [] for name in cases}
+    rates = {}
     for _ in range(2):  # interleaved, best of two: the machine is shared
         for name, case in cases.items():
             t0 = time.perf_counter()
-            resp = simulate(case)
+            rates[name] = simulate(case).internal_rate_Hz
             times[name].append(time.perf_counter() - t0)
     res["end_to_end"] = {}
     for name, case in cases.items():
         t = min(times[name])
-        steps = resp.internal_rate_Hz * (e2e_s + case.solver.warmup_s)
+        steps = rates[name] * (e2e_s + case.solver.warmup_s)
         res["end_to_end"][name] = {"duration_s": e2e_s, "seconds": t, "seconds_per_sim_s": t / e2e_s,
-                                   "internal_rate_Hz": resp.internal_rate_Hz, "steps_per_s": steps / t}
+                                   "internal_rate_Hz": rates[name], "steps_per_s": steps / t}
     res["end_to_end"]["sampled_fault_noise"]["scenario"] = faulty.to_dict()
     res["fault_noise_over_constant"] = (res["end_to_end"]["sampled_fault_noise"]["seconds"]
                                         / res["end_to_end"]["constant"]["seconds"])
@@ -182,13 +186,18 @@ def main() -> None:
          f"(max rel. diff {rel:.1e})", "", None),
         ("Speed-up kernel / naive", f"{nv['speedup']:.0f}x", ">= 200x", nv["speedup"] >= TARGETS["speedup"]),
     ]
-    labels = {"sawtooth": "paper sawtooth", "constant": "healthy, constant load",
+    labels = {"sawtooth": "paper sawtooth", "sawtooth_newmark_3e-4": "paper sawtooth, max_frequency_error 3e-4",
+              "sawtooth_exact": "paper sawtooth, exact solver", "constant": "healthy, constant load",
               "sampled_fault_noise": f"sampled, {faulty.fault.kind} + {faulty.sensor.snr_dB:.0f} dB noise, "
               f"{faulty.load.kind} load", "coupled": "coupled motor, sawtooth"}
     for name, e in res["end_to_end"].items():
         rows.append((f"simulate(), {e2e_s:g} s of output, {labels[name]}",
                      f"{e['seconds_per_sim_s']:.3f} s per simulated s ({e['internal_rate_Hz'] / 1e6:.2f} MHz "
                      f"internal, {e['steps_per_s'] / 1e6:.2f} M steps/s)", "", None))
+    e = res["end_to_end"]
+    for name in ("sawtooth", "sawtooth_newmark_3e-4"):
+        rows.append((f"{labels[name]} / exact solver", f"{e[name]['seconds'] / e['sawtooth_exact']['seconds']:.1f}x",
+                     "", None))
     ratio = res["fault_noise_over_constant"]
     rows.append(("Fault + noise / healthy constant", f"{ratio:.2f}x", "<= 1.5x", ratio <= TARGETS["fault_noise"]))
     print("| Measurement | Result | Target | Met |\n|---|---|---|---|")

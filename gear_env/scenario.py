@@ -50,18 +50,21 @@ class SolverSettings(Serializable):
     """How the equations of motion are integrated.
 
     Attributes:
-        method: ``"newmark"`` (implicit Newmark, compiled and batched) or
-            ``"exact"`` (exponential propagation split at every stiffness
-            switch: the reference, exact up to roundoff, one scenario at a
-            time, quasi-static motor only).
+        method: ``"newmark"`` (implicit Newmark, the paper's integrator,
+            compiled and batched; either motor model) or ``"exact"``
+            (exponential propagation split at every stiffness switch, exact
+            up to roundoff for the piecewise-constant Kg and the piecewise-linear
+            drive, and sampled at 4 x the sensor rate: within 0.2 % RMS of
+            the same solution sampled 64 x the sensor rate, and the fastest;
+            quasi-static motor only).
         beta, gamma: Newmark parameters; the default average-acceleration
             rule (1/4, 1/2) is unconditionally stable and adds no numerical
             damping. Must satisfy gamma >= 1/2, beta >= (gamma + 1/2)^2 / 4.
-        max_frequency_error: accuracy criterion for the internal step: the
-            relative frequency error Newmark makes on the highest
+        max_frequency_error: accuracy criterion for Newmark's internal step:
+            the relative frequency error Newmark makes on the highest
             eigenfrequency of the stiffest system (Kg = Kgmax) [-]. The step is
             the largest with an integer number of steps per output sample
-            (a multiple of 4) that meets it.
+            (a multiple of 4) that meets it. The exact method ignores it.
         warmup_s: simulated time before t = 0 whose start-up transient is
             discarded [s].
     """
@@ -224,6 +227,8 @@ class Scenario(Serializable):
 
 @functools.lru_cache(maxsize=64)
 def _steps_per_sample(gb: Gearbox, sample_rate_Hz: float, solver: SolverSettings) -> int:
+    if solver.method == "exact":  # exact at any step: the grid only samples the output
+        return FINAL_FACTOR
     # Cached: a modal analysis and a bisection per call cost more than a short simulation.
     f_top = float(modal_analysis(gb, gb.mesh_stiffness_max_N_per_m).frequencies_Hz.max())
     r = steps_per_output(f_top, sample_rate_Hz, solver.beta, solver.gamma, solver.max_frequency_error)

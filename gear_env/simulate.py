@@ -23,9 +23,9 @@ import numpy as np
 
 from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.decimate import Decimator
-from gear_env.physics.drive import drive_batch, drive_phases, start_state
+from gear_env.physics.drive import drive_batch, drive_phases, edge_batch, start_state
 from gear_env.physics.dynamics import ModalForm
-from gear_env.physics.exact import exact_velocities
+from gear_env.physics.exact import ExactSystems
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.physics.newmark import newmark_batch
@@ -128,8 +128,11 @@ class _Drive:
         self.load = np.stack([load(t) for load in loads])
         self.torque = np.stack([motor_torque_from_load(x, s.transmission.gearbox, s.load_side)
                                 for x, s in zip(self.load, scenarios, strict=True)])
-        self.speed = np.stack([running_speed(s.transmission.motor, x)
-                               for x, s in zip(self.torque, scenarios, strict=True)])
+        self.speed = np.empty_like(self.torque)
+        motors = [s.transmission.motor for s in scenarios]
+        for motor in set(motors):  # one call per motor: the rows run in parallel
+            rows = [b for b, m in enumerate(motors) if m == motor]
+            self.speed[rows] = running_speed(motor, self.torque[rows])
         # Half step x mesh cycles per pinion revolution per minute: the trapezoid's factor.
         self.half_dt_rate = np.array([0.5 * timeline.dt * s.transmission.gearbox.pinion_teeth / 60.0
                                       for s in scenarios])
@@ -143,17 +146,18 @@ class _Drive:
         drive_phases(self.speed[b], self.timeline.factor, self.half_dt_rate[b], 0, count, 0.0, out)
         return out
 
-    def at(self, values: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """Node values (B, nodes) interpolated linearly to the internal indices ``idx``."""
-        k, r = np.divmod(idx, self.timeline.factor)
-        frac = r / self.timeline.factor
-        return values[:, k] + frac * (values[:, k + 1] - values[:, k])
+    def at(self, values: np.ndarray, start: int, count: int) -> np.ndarray:
+        """Node values (B, nodes) interpolated linearly to the internal indices start .. start + count - 1."""
+        f = self.timeline.factor
+        k0, k1 = start // f, (start + count - 1) // f + 1
+        left = values[:, k0:k1, None]
+        cells = left + (np.arange(f) / f) * (values[:, k0 + 1: k1 + 1, None] - left)  # (B, nodes, factor)
+        return cells.reshape(len(values), -1)[:, start - k0 * f: start - k0 * f + count]
 
     def evaluate(self, count: int) -> dict[str, np.ndarray]:
         """Torque, speed and phase at the indices 0 .. count - 1."""
-        idx = np.arange(count)
         phase = np.stack([self.relative_phase(b, count) + p0 for b, p0 in enumerate(self.phase0)])
-        return {"torque": self.at(self.torque, idx), "speed": self.at(self.speed, idx), "phase": phase}
+        return {"torque": self.at(self.torque, 0, count), "speed": self.at(self.speed, 0, count), "phase": phase}
 
     def outputs(self) -> dict[str, np.ndarray]:
         """Load, torque and speed at the output samples (the nodes from t = 0 on)."""
@@ -170,8 +174,8 @@ def simulate(scenario: Scenario) -> Response:
 def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None) -> list[Response]:
     """Simulate scenarios of equal duration, sampling rate, motor model and solver settings.
 
-    Newmark runs all of them through one compiled kernel call per block of
-    internal steps (parallel over scenarios); memory stays bounded by the
+    Either solver runs all of them through one compiled kernel call per block
+    of internal steps (parallel over scenarios); memory stays bounded by the
     block size whatever the duration. Each response equals the one
     ``simulate`` gives for its scenario alone.
 
@@ -204,7 +208,7 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
     # The channels any scenario records, in CHANNELS order.
     needed = sorted({CHANNELS.index(c) for s in scenarios for c in s.sensor.channels})
     if ref.solver.method == "exact":
-        acc, signals = _run_exact(drive, needed)
+        acc, signals = _run_exact(drive, needed, block_steps)
     elif ref.motor_model == "coupled":
         acc, signals = _run_coupled(drive, needed, block_steps)
     else:
@@ -332,7 +336,7 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
         out = np.empty((nb, e - s, rows.shape[1]))
         aux = np.empty((nb, e - s, 4))
         coupled_batch(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, tl.dt, motor, z1,
-                      drive.phase0, *drive.mesh, drive.at(drive.torque, idx), state, out, aux)
+                      drive.phase0, *drive.mesh, drive.at(drive.torque, s, e - s), state, out, aux)
         outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
         for name, col in (("speed", 0), ("phase", 1), ("torque", 3)):
             picked[name].append(_output_phase(aux[..., col], idx, tl))
@@ -340,21 +344,34 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
     return np.concatenate(outputs, axis=-1), {"load": drive.outputs()["load"]} | signals
 
 
-def _run_exact(drive: _Drive, needed: list[int]):
+def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
-    idx = np.arange(tl.size + 1)
-    vals = drive.evaluate(tl.size + 1)
-    t = (idx - tl.first_output) * tl.dt
-    acc = []
-    for b, s in enumerate(scenarios):
-        modal = ModalForm.from_gearbox(s.transmission.gearbox)
-        mesh = drive.meshes[b]
-        eta0 = modal.static_deflection(mesh.mean, vals["torque"][b, 0])
-        # Nodes t_0, t_{1/2}, t_{3/2}, ...: the velocity jump over a cell is the
-        # cell's mean acceleration, the quantity Newmark's nodal value approximates.
-        mid = lambda x: np.concatenate([x[:1], 0.5 * (x[:-1] + x[1:])])  # noqa: E731
-        v = exact_velocities(modal, mesh, mid(t), mid(vals["phase"][b]), mid(vals["torque"][b]), eta0)
-        a = np.zeros((tl.size, v.shape[1]))
-        a[1:] = np.diff(v[1:], axis=0)[: tl.size - 1] / tl.dt
-        acc.append(tl.decimator().push(a.T[needed]))
-    return np.stack(acc), drive.outputs() | {"phase": _output_phase(vals["phase"], idx, tl)}
+    gearboxes = [s.transmission.gearbox for s in scenarios]
+    # Rows over dt: the change of the output over a step is the mean acceleration over it.
+    rows = np.stack([ModalForm.from_gearbox(gb).bearing_rows[needed] for gb in gearboxes]) / tl.dt
+    systems = ExactSystems(gearboxes, drive.meshes, rows, tl.dt)
+    nb = len(scenarios)
+    # Nodes t_0, then the cell edges t_{i + 1/2}: the velocity jump over the cell around index i is dt times
+    # the cell's mean acceleration, what the decimator expects.
+    first = drive.evaluate(2)
+    eta0 = np.stack([ModalForm.from_gearbox(gb).static_deflection(mesh.mean, first["torque"][b, 0])
+                     for b, (gb, mesh) in enumerate(zip(gearboxes, drive.meshes, strict=True))])
+    state = systems.start(eta0, first["phase"][:, 0])
+    nodes = {k: np.concatenate([first[k][:, :1], _mid(first[k])], axis=1) for k in ("phase", "torque")}
+    systems.propagate(np.array([0.5 * tl.dt]), nodes["phase"], nodes["torque"], state)
+    decimator = tl.decimator()
+    outputs = [decimator.push(np.zeros((nb, len(needed), 1)))]  # index 0: in the discarded warm-up
+    edges = np.stack([drive.relative_phase(b, 2) for b in range(nb)])  # relative phase at indices 0, 1
+    phase = np.empty((nb, tl.count))
+    for s, e in _blocks(tl.size, nb, block_steps):
+        p, tm = np.empty((nb, e - s + 1)), np.empty((nb, e - s + 1))
+        edge_batch(drive.speed, drive.torque, tl.factor, drive.half_dt_rate, drive.phase0, s, e - s, tl.first_output,
+                   edges, p, tm, phase)
+        acc = systems.propagate(np.full(e - s, tl.dt), p, tm, state)
+        outputs.append(decimator.push(np.swapaxes(acc, 1, 2)))
+    return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
+
+
+def _mid(x: np.ndarray) -> np.ndarray:
+    """Midpoints of consecutive entries along the last axis."""
+    return 0.5 * (x[..., :-1] + x[..., 1:])

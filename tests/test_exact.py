@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gear_env import SawtoothLoad, Scenario, SolverSettings, simulate
+from gear_env import SawtoothLoad, Scenario, SolverSettings, ToothBreakage, ToothCrack, simulate
 from gear_env.physics.dynamics import ModalForm, damping_matrix, mass_matrix, stiffness_matrix, torque_direction
 from gear_env.physics.exact import exact_velocities
 from gear_env.physics.mesh import MeshStiffness
@@ -26,7 +26,7 @@ def test_exact_propagation_equals_solve_ivp_restarted_at_each_switch():
     torque = lambda t: 15.0 + 800.0 * t  # noqa: E731
     t_nodes = np.linspace(0.0, 0.006, 601)
     eta0 = mf.static_deflection(mesh.mean, torque(0.0))
-    v_exact = exact_velocities(mf, mesh, t_nodes, phase0 + rate * t_nodes, torque(t_nodes), eta0)
+    v_exact = exact_velocities(g, mesh, t_nodes, phase0 + rate * t_nodes, torque(t_nodes), eta0)
 
     breaks = np.arange(0, 4) [:, None] + mesh.breaks[None, :-1]
     t_switch = np.sort((breaks.ravel() - phase0) / rate)
@@ -72,3 +72,40 @@ def test_error_falls_at_second_order_with_the_tolerance():
         errors.append(np.linalg.norm(runs["newmark"] - runs["exact"]) / np.linalg.norm(runs["exact"]))
     # The frequency error scales with dt^2, so 4x tighter is 2x finer and ~4x smaller error.
     assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.3)
+
+
+def _exact_on_grid(scenario: Scenario, factor: int, monkeypatch) -> np.ndarray:
+    """The exact solver sampled at ``factor`` x the sensor rate instead of its 4 x."""
+    with monkeypatch.context() as m:
+        m.setattr(Scenario, "steps_per_sample", property(lambda self: factor))
+        return simulate(scenario).acceleration
+
+
+@pytest.mark.parametrize("fault", [None, ToothCrack(severity=0.5), ToothBreakage(severity=1.0)])
+def test_exact_solution_does_not_depend_on_its_grid(fault, monkeypatch):
+    """The propagation is exact at any step; only the output's cell means and their filtering see the grid.
+
+    Sampled at 4 x the sensor rate (the default) the output is within 0.3 % RMS of the same
+    solution at 64 x (measured 0.08-0.19 % on six scenarios), and the difference falls at second
+    order (4 x per halving). The broken tooth has Kg = 0 on a segment, where real eigenvalues appear.
+    """
+    s = Scenario(load=SawtoothLoad(), fault=fault, duration_s=0.1,
+                 solver=SolverSettings(method="exact", warmup_s=0.02))
+    assert s.steps_per_sample == 4
+    ref = _exact_on_grid(s, 64, monkeypatch)
+    err = [np.linalg.norm(_exact_on_grid(s, f, monkeypatch) - ref) / np.linalg.norm(ref) for f in (4, 8)]
+    np.testing.assert_array_equal(_exact_on_grid(s, 4, monkeypatch), simulate(s).acceleration)
+    assert err[0] < 3e-3, err
+    assert err[0] / err[1] == pytest.approx(4.0, rel=0.35), err
+
+
+def test_exact_and_newmark_agree_on_a_broken_tooth():
+    """Kg = 0 on the single-pair zone of the broken tooth: Newmark at the default step (0.71 % on the
+    healthy sawtooth) and the exact solver stay within 2 %."""
+    runs = {}
+    for method in ("newmark", "exact"):
+        solver = SolverSettings(method=method, warmup_s=0.02)
+        s = Scenario(load=SawtoothLoad(), fault=ToothBreakage(severity=1.0), duration_s=0.1, solver=solver)
+        runs[method] = simulate(s).acceleration
+    err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
+    assert np.all(err < 0.02), err

@@ -136,6 +136,18 @@ def test_batches_give_the_same_as_one_signal_at_a_time():
         np.testing.assert_allclose(batch.values[1, 0], ext(x[1, 0]).values, rtol=1e-6, atol=1e-6)
 
 
+def test_wigner_ville_and_compact_give_each_signal_the_same_bits_in_any_batch():
+    """More signals than the compiled kernel takes per call (16): each map is the one it gets alone."""
+    x = np.random.default_rng(4).standard_normal((20, 2000))
+    w = WignerVille(fs_Hz=FS, n_freqs=128, hop=40, lag_window_length=63, time_window_length=15)
+    batch = w(x)
+    packed = compact(batch, size=(16, 8))
+    for i in (0, 15, 16, 19):
+        alone = w(x[i])
+        np.testing.assert_array_equal(batch.values[i], alone.values)
+        np.testing.assert_array_equal(packed.values[i], compact(alone, size=(16, 8)).values)
+
+
 def test_compact_rebins_normalizes_and_crops():
     f = np.arange(512) * 20.0
     t = np.arange(300) * 0.01

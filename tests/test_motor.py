@@ -56,3 +56,14 @@ def test_stall_and_bad_torques_are_clear_errors():
         running_speed(Motor(), np.nan)
     with pytest.raises(ValueError, match=r"speed_rpm = 1600.0 is outside the motor's range \[0, 1500\]"):
         motor_torque(Motor(), 1600.0)
+
+
+def test_rows_of_a_2d_torque_are_solved_as_if_alone():
+    """Rows run in parallel, each warm-started from its own start: the same bits as one row at a time."""
+    m = Motor()
+    torque = 15.0 + 8.0 * np.sin(np.linspace(0.0, 40.0, 3000))[None] * np.array([[1.0], [0.5], [-0.7]])
+    both = running_speed(m, torque)
+    for row, expected in zip(torque, both, strict=True):
+        np.testing.assert_array_equal(running_speed(m, row), expected)
+    np.testing.assert_allclose(motor_torque(m, both), torque, rtol=1e-10)
+    assert running_speed(m, np.empty((2, 0))).shape == (2, 0)

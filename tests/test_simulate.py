@@ -1,4 +1,5 @@
 import hashlib
+import os
 import subprocess
 import sys
 
@@ -11,6 +12,7 @@ from gear_env import (
     SawtoothLoad,
     Scenario,
     SolverSettings,
+    ToothBreakage,
     Transmission,
     simulate,
     simulate_batch,
@@ -63,10 +65,14 @@ def test_sawtooth_puts_15_hz_sidebands_around_mesh_harmonics(runs):
     assert sc[side].max() < 0.01 * sc[near].max()
 
 
-def test_batch_equals_single_and_block_size_does_not_matter():
-    scen = [Scenario(load=ConstantLoad(12.0), duration_s=0.02, solver=SolverSettings(warmup_s=0.01)),
-            Scenario(transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)),
-                     duration_s=0.02, solver=SolverSettings(warmup_s=0.01))]
+@pytest.mark.parametrize("method", ["newmark", "exact"])
+def test_batch_equals_single_and_block_size_does_not_matter(method):
+    solver = SolverSettings(method=method, warmup_s=0.01)
+    scen = [Scenario(load=ConstantLoad(12.0), duration_s=0.02, solver=solver),
+            Scenario(transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)), duration_s=0.02,
+                     solver=solver),
+            # A broken tooth (Kg = 0 on a segment: real eigenvalues, one more coordinate to propagate).
+            Scenario(load=SawtoothLoad(), fault=ToothBreakage(severity=1.0), duration_s=0.02, solver=solver)]
     batch = simulate_batch(scen)
     small_blocks = simulate_batch(scen, block_steps=777)
     for b, s in enumerate(scen):
@@ -78,20 +84,27 @@ def test_batch_equals_single_and_block_size_does_not_matter():
 
 
 CHILD = """
-import hashlib, numpy as np
+import hashlib, sys, numpy as np
 from gear_env import Scenario, SolverSettings, simulate
-r = simulate(Scenario(duration_s=0.02, solver=SolverSettings(warmup_s=0.01)))
+r = simulate(Scenario(duration_s=0.02, solver=SolverSettings(method=sys.argv[1], warmup_s=0.01)))
 print(hashlib.sha256(np.ascontiguousarray(r.acceleration).tobytes()).hexdigest())
 """
 
 
-def test_bit_identical_in_another_process():
-    r = simulate(Scenario(duration_s=0.02, solver=SolverSettings(warmup_s=0.01)))
+@pytest.mark.parametrize("method", ["newmark", "exact"])
+def test_bit_identical_in_other_processes_compiled_or_cached(method, tmp_path):
+    """Two children share an empty numba cache: the first compiles every kernel, the second loads
+    the cached ones. Both must give this process's bits (a kernel linking a cached callee once did not)."""
+    solver = SolverSettings(method=method, warmup_s=0.01)
+    r = simulate(Scenario(duration_s=0.02, solver=solver))
     here = hashlib.sha256(np.ascontiguousarray(r.acceleration).tobytes()).hexdigest()
-    again = simulate(Scenario(duration_s=0.02, solver=SolverSettings(warmup_s=0.01)))
+    again = simulate(Scenario(duration_s=0.02, solver=solver))
     assert np.array_equal(r.acceleration, again.acceleration)
-    child = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, check=True)
-    assert child.stdout.strip() == here
+    env = os.environ | {"NUMBA_CACHE_DIR": str(tmp_path)}
+    for _ in range(2):
+        child = subprocess.run([sys.executable, "-c", CHILD, method], capture_output=True, text=True, check=True,
+                               env=env)
+        assert child.stdout.strip() == here
 
 
 def test_bad_inputs_are_clear_errors():

@@ -10,7 +10,7 @@ A recipe is a TOML file (``datasets/*.toml``)::
     [sampler]                # ScenarioSampler fields; anything left out keeps its default
     duration_s = 0.25
     [sampler.solver]
-    max_frequency_error = 3e-4
+    method = "exact"
 
     [splits.train]
     size = 64

@@ -43,7 +43,7 @@ class Diagnosis:
         classes: ``"binary"`` (healthy/faulty) or ``"fault_type"`` (healthy + the fault kinds).
         costs: (k, k) matrix, cost of declaring j when the truth is i (rewards are minus costs).
         sampler: a ``ScenarioSampler`` or a dict of its fields (default: 0.5 s windows, y1, all loads
-            and faults, ``max_frequency_error = 3e-4``).
+            and faults, the exact solver).
         dataset, split: replay episodes from a built dataset that stores signals instead of simulating.
     """
 
@@ -101,7 +101,7 @@ def fresh(observation: Any) -> Any:
 def _sampler(sampler: ScenarioSampler | dict | None) -> ScenarioSampler:
     if isinstance(sampler, ScenarioSampler):
         return sampler
-    base = {"duration_s": 0.5, "solver": {"max_frequency_error": 3e-4, "warmup_s": 0.05}}
+    base = {"duration_s": 0.5, "solver": {"method": "exact", "warmup_s": 0.05}}
     if sampler is not None and not isinstance(sampler, dict):
         raise ValueError(f"sampler = {sampler!r} must be a ScenarioSampler or a dict of its fields")
     return from_dict(ScenarioSampler, base | (sampler or {}), "ScenarioSampler")

@@ -105,7 +105,7 @@ class GearDiagnosisEnv(gym.Env):
     - `classes`: `"binary"` (default) or `"fault_type"`.
     - `costs`: (k, k) cost matrix, rows the truth, columns the decision.
     - `sampler`: a `ScenarioSampler` or a dict of its fields (default 0.5 s windows, all
-      loads and faults, `max_frequency_error = 3e-4`). `reset(options={"sampler": {...}})`
+      loads and faults, the exact solver). `reset(options={"sampler": {...}})`
       changes fields for one episode; `options={"scenario": Scenario(...)}` runs a given one.
     - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset
       (it must store signals); observations are computed once, at construction.

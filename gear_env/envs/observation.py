@@ -85,11 +85,9 @@ class Observer:
             feature = type(feats[0])(values, feats[0].axes)
         else:
             feature = self.extractor(x)
-        # compact one window at a time: a window's observation never depends on the batch it is in.
-        parts = [type(feature)(feature.values[b], feature.axes) for b in range(len(x))]
+        # compact works map by map, so a window's observation does not depend on the batch it is in.
         if self.kind in IMAGE_KINDS:
-            size = (self.image_size, self.image_size)
-            c = np.stack([compact(p, size=size, clip=CLIP).values for p in parts])
+            c = compact(feature, size=(self.image_size, self.image_size), clip=CLIP).values
             return np.round((c + CLIP) * (255.0 / (2 * CLIP))).astype(np.uint8)
-        c = np.stack([compact(p, size=(self.vector_size,), clip=CLIP).values for p in parts])
+        c = compact(feature, size=(self.vector_size,), clip=CLIP).values
         return c.reshape(len(x), -1).astype(np.float32)

@@ -11,6 +11,7 @@ result has the finite bounds an observation space needs.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse
 
 from gear_env.features.base import Feature, check_positive_int, crop
 from gear_env.physics.params import check_range
@@ -85,8 +86,11 @@ def compact(feature: Feature, *, size: tuple[int, ...] = (64, 64), band_Hz: tupl
     for i, (name, s) in enumerate(zip(names, size, strict=True)):
         coords = feature.axes[name][keep] if i == 0 else feature.axes[name]
         weights, centres = _rebin_matrix(np.asarray(coords, dtype=float), s)
-        axis = values.ndim - nd + i
-        values = np.moveaxis(np.tensordot(values, weights, axes=([axis], [1])), -1, axis)
+        # A sparse product: each bin sums its few inputs in a fixed order, so a map's result does not
+        # depend on the batch around it (a dense BLAS product may block differently per shape).
+        moved = np.moveaxis(values, values.ndim - nd + i, 0)
+        rebinned = scipy.sparse.csr_matrix(weights) @ moved.reshape(moved.shape[0], -1)
+        values = np.moveaxis(rebinned.reshape((s,) + moved.shape[1:]), 0, values.ndim - nd + i)
         axes[name] = centres
     dims = tuple(range(values.ndim - nd, values.ndim))
     top = np.abs(values).max(axis=dims, keepdims=True)

@@ -17,20 +17,19 @@ K |z(n)|^2 (the time marginal).
 
 Computation: the kernel z(m+tau) z*(m-tau) is formed for tau >= 0 only (the
 negative lags are its conjugate, so W is real and one Hermitian FFT of length
-K per time point gives it), smoothed over time by a sparse band matrix (numpy)
-or strided windows (torch), evaluated only at the output time points.
-Memory is O(N L) per signal, never N x N; batches are processed one signal at
-a time (numpy) or in chunks (torch).
+K per time point gives it), smoothed over time and evaluated only at the
+output time points: by a compiled loop, parallel over signals and points
+(numpy backend), or by strided windows (torch). Memory is O(N L) per signal,
+never N x N; batches are processed in chunks.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Literal, get_args
 
+import numba
 import numpy as np
-import scipy.sparse
 from scipy import signal
 
 from gear_env.features.base import (
@@ -158,8 +157,7 @@ class WignerVille:
         if self.backend == "torch":
             w = _torch_wvd(flat, points, self.lag_window, self.time_window, self.n_freqs, self.hop, self.device)
         else:
-            w = np.stack([_numpy_wvd(s, points, self.lag_window, self.time_window, self.n_freqs, self.hop)
-                          for s in flat])
+            w = _cpu_wvd(flat, points, self.lag_window, self.time_window, self.n_freqs)
         w = np.swapaxes(w, -1, -2)[:, crop(self.frequencies_Hz, self.band_Hz)]
         return w.reshape(x.shape[:-1] + w.shape[1:])
 
@@ -173,46 +171,53 @@ class WignerVille:
         return Feature(w.astype(np.float32), {"frequency_Hz": freq, "time_s": time})
 
 
-_CHUNK_POINTS = 32
-"""Output points per chunk of the numpy backend: the chunk's kernel (about 1300 x 128 complex for
-the default windows) stays in cache, which measured 2x faster than forming it for the whole signal."""
+_CHUNK_SIGNALS = 16
+"""Signals per call of the compiled kernel: bounds the memory of the half-spectra for large batches."""
 
 
-@lru_cache(maxsize=16)
-def _smoothing_matrix(n_points: int, hop: int, g: tuple[float, ...]) -> scipy.sparse.csr_matrix:
-    """Rows: output points i; columns: kernel positions j from n_0 - M; entries g(u) at j = i hop + M + u."""
-    rows = np.repeat(np.arange(n_points), len(g))
-    cols = (np.arange(n_points)[:, None] * hop + np.arange(len(g))[None, :]).ravel()
-    width = (n_points - 1) * hop + len(g)
-    return scipy.sparse.csr_matrix((np.tile(g, n_points), (rows, cols)), shape=(n_points, width))
-
-
-def _numpy_wvd(x: np.ndarray, points: np.ndarray, h: np.ndarray, g: np.ndarray, k: int, hop: int) -> np.ndarray:
-    """W at ``points`` for one real signal: (n_points, k), float64."""
+def _cpu_wvd(x: np.ndarray, points: np.ndarray, h: np.ndarray, g: np.ndarray, k: int) -> np.ndarray:
+    """W at ``points`` for real signals x (B, N): (B, n_points, k), float64."""
     lag, m = len(h) // 2, len(g) // 2
-    pad = lag + m + _CHUNK_POINTS * hop
-    zp = np.pad(signal.hilbert(x), pad)
-    zr = np.conj(zp[::-1])
-    # ahead[q, tau] = zp[q + tau]; behind[q, tau] = conj zp[len - 1 - q - tau]: both rows contiguous in tau.
-    ahead = np.lib.stride_tricks.sliding_window_view(zp, lag + 1)
-    behind = np.lib.stride_tricks.sliding_window_view(zr, lag + 1)
-    width = (_CHUNK_POINTS - 1) * hop + len(g)
-    kernel = np.empty((width, lag + 1), dtype=complex)
-    half = np.zeros((len(points), k // 2 + 1), dtype=complex)
-    for c in range(0, len(points), _CHUNK_POINTS):
-        count = min(_CHUNK_POINTS, len(points) - c)
-        j0 = points[c] - m + pad  # zp index of the chunk's first kernel position
-        # kernel[j, tau] = z(j0 + j + tau) z*(j0 + j - tau)
-        np.multiply(ahead[j0: j0 + width], behind[len(zp) - j0 - width: len(zp) - j0][::-1], out=kernel)
-        used = (count - 1) * hop + len(g)
-        half[c: c + count, : lag + 1] = (_smoothing_matrix(count, hop, tuple(g)) @ kernel[:used]) * h[lag:]
-    # The sum over tau = -L..L of a Hermitian sequence is real: one half-spectrum FFT.
-    return np.fft.hfft(half, n=k, axis=-1)
+    pad = lag + m
+    out = np.empty((x.shape[0], len(points), k))
+    for c in range(0, x.shape[0], _CHUNK_SIGNALS):
+        zp = np.pad(signal.hilbert(x[c: c + _CHUNK_SIGNALS], axis=-1), ((0, 0), (pad, pad)))
+        half = np.zeros((zp.shape[0], len(points), k // 2 + 1), dtype=complex)
+        _lag_products(np.ascontiguousarray(zp.real), np.ascontiguousarray(zp.imag), points + pad - m, h[lag:], g,
+                      half)
+        # The sum over tau = -L..L of a Hermitian sequence is real: one half-spectrum FFT.
+        out[c: c + zp.shape[0]] = np.fft.hfft(half, n=k, axis=-1)
+    return out
+
+
+@numba.njit(parallel=True, fastmath={"contract"})
+def _lag_products(zr, zi, starts, h, g, out):
+    """out[b, i, tau] = h[tau] sum_u g[u] z[j + tau] z*[j - tau], j = starts[i] + u, for tau = 0 .. len(h) - 1.
+
+    z = zr + j zi, zero-padded so that every index is inside. Parallel over
+    (signal, point); the inner loop runs over the lags, independent sums the
+    compiler vectorizes, and each sum adds its terms in the same order always.
+    """
+    n_points, lags = starts.size, h.size
+    for q in numba.prange(zr.shape[0] * n_points):
+        b, i = q // n_points, q % n_points
+        acc_r = np.zeros(lags)
+        acc_i = np.zeros(lags)
+        for u in range(g.size):
+            j = starts[i] + u
+            w = g[u]
+            for tau in range(lags):
+                ar, ai = zr[b, j + tau], zi[b, j + tau]
+                cr, ci = zr[b, j - tau], zi[b, j - tau]
+                acc_r[tau] += w * (ar * cr + ai * ci)
+                acc_i[tau] += w * (ai * cr - ar * ci)
+        for tau in range(lags):
+            out[b, i, tau] = complex(acc_r[tau] * h[tau], acc_i[tau] * h[tau])
 
 
 def _torch_wvd(x: np.ndarray, points: np.ndarray, h: np.ndarray, g: np.ndarray, k: int, hop: int,
                device: str | None) -> np.ndarray:
-    """The same as ``_numpy_wvd`` for a batch (B, N), in torch float64 on ``device``: (B, n_points, k)."""
+    """The same as ``_cpu_wvd``, in torch float64 on ``device``: (B, n_points, k)."""
     import torch
 
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))

@@ -6,12 +6,20 @@ internal rate down to the output rate: a short filter to 4 x the output rate,
 then a sharp one with its passband to 0.4 x and its stopband from 0.5 x the
 output rate (80 dB). Both stages stream, so memory stays bounded for any
 signal length.
+
+The integrators deliver cell means over one internal step dt (the exact
+solver's velocity jumps, Newmark's step with the cell-averaged Kg), a boxcar
+whose droop sinc(f dt) reaches 1.6 % at the passband edge when dt is a quarter
+of the output period. The last stage undoes it with a 3-tap factor
+[-a, 1 + 2 a, -a], a = (4 / factor)^2 / 24, which matches 1 / sinc to second
+order: within 0.07 % up to the passband edge for factor 4, far less above.
 """
 
 from __future__ import annotations
 
 import functools
 
+import numba
 import numpy as np
 import scipy.signal
 
@@ -31,6 +39,49 @@ def _lowpass(pass_Hz: float, stop_Hz: float, fs_Hz: float) -> np.ndarray:
     h = scipy.signal.firwin(numtaps, 0.5 * (pass_Hz + stop_Hz), window=("kaiser", beta), fs=fs_Hz)
     h.flags.writeable = False  # shared by every Decimator (cached)
     return h
+
+
+@functools.lru_cache(maxsize=32)
+def _final_filter(fs_Hz: float, factor: int) -> np.ndarray:
+    a = (FINAL_FACTOR / factor) ** 2 / 24.0
+    h = np.convolve(_lowpass(PASSBAND_FRACTION * fs_Hz, 0.5 * fs_Hz, fs_Hz * FINAL_FACTOR), [-a, 1.0 + 2.0 * a, -a])
+    h.flags.writeable = False
+    return h
+
+
+@numba.njit(parallel=True, fastmath={"contract"})
+def _fir_decimate(x, h, lead, factor, out):
+    """out[r, k] = sum_j h[j] x[r, lead + k factor + j] (h is symmetric: the convolution), in parallel.
+
+    Each output sums its taps in ascending order, alone or in a group, so
+    neither the grouping nor the split of the input into pushes changes a
+    bit. Groups of 8 outputs share each tap load (8 independent sums).
+    """
+    n = out.shape[1]
+    groups = (n + 7) // 8
+    for q in numba.prange(x.shape[0] * groups):
+        r, k0 = q // groups, (q % groups) * 8
+        if k0 + 8 > n:
+            for k in range(k0, n):
+                acc = 0.0
+                for j in range(h.size):
+                    acc += h[j] * x[r, lead + k * factor + j]
+                out[r, k] = acc
+            continue
+        b = lead + k0 * factor
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(h.size):
+            hj = h[j]
+            a0 += hj * x[r, b + j]
+            a1 += hj * x[r, b + factor + j]
+            a2 += hj * x[r, b + 2 * factor + j]
+            a3 += hj * x[r, b + 3 * factor + j]
+            a4 += hj * x[r, b + 4 * factor + j]
+            a5 += hj * x[r, b + 5 * factor + j]
+            a6 += hj * x[r, b + 6 * factor + j]
+            a7 += hj * x[r, b + 7 * factor + j]
+        out[r, k0], out[r, k0 + 1], out[r, k0 + 2], out[r, k0 + 3] = a0, a1, a2, a3
+        out[r, k0 + 4], out[r, k0 + 5], out[r, k0 + 6], out[r, k0 + 7] = a4, a5, a6, a7
 
 
 class _StreamFIR:
@@ -53,13 +104,9 @@ class _StreamFIR:
         n = max(0, min(self.count - self.done, last + 1))
         lead = self.next_center - self.half - self.start
         if n:
-            # y[k] = buf[lead + kR : lead + kR + L] . h (h is symmetric); upfirdn
-            # computes x'[kR - j] sums, so shift by L - 1 and pad to a multiple of R.
-            seg = self.buf[..., lead: lead + (n - 1) * self.factor + self.h.size]
-            pad = (-(self.h.size - 1)) % self.factor
-            seg = np.concatenate([np.zeros(seg.shape[:-1] + (pad,)), seg], axis=-1)
-            k0 = (self.h.size - 1 + pad) // self.factor
-            y = scipy.signal.upfirdn(self.h, seg, down=self.factor, axis=-1)[..., k0: k0 + n]
+            y = np.empty(self.buf.shape[:-1] + (n,))
+            _fir_decimate(self.buf.reshape(-1, self.buf.shape[-1]), self.h, lead, self.factor,
+                          y.reshape(-1, n))
         else:
             y = np.zeros(self.buf.shape[:-1] + (0,))
         self.done += n
@@ -91,7 +138,7 @@ class Decimator:
             raise ValueError(f"factor = {factor} must be a positive multiple of {FINAL_FACTOR}")
         fs = output_rate_Hz
         r1 = factor // FINAL_FACTOR
-        h2 = _lowpass(PASSBAND_FRACTION * fs, 0.5 * fs, fs * FINAL_FACTOR)
+        h2 = _final_filter(fs, factor)
         d2 = (h2.size - 1) // 2
         if r1 == 1:
             self.stages = [_StreamFIR(h2, FINAL_FACTOR, first_output, count)]

@@ -16,7 +16,7 @@ import numpy as np
 
 from gear_env.physics.mesh import mesh_integral, mesh_segment
 
-__all__ = ["drive_batch", "drive_block", "drive_phases", "start_state"]
+__all__ = ["drive_batch", "drive_block", "drive_phases", "edge_batch", "start_state"]
 
 
 @numba.njit(fastmath={"contract"}, inline="always")
@@ -102,6 +102,47 @@ def drive_batch(speed, torque, factor, half_dt_rate, phase0, start, count, break
     for b in numba.prange(speed.shape[0]):
         drive_block(speed[b], torque[b], factor, half_dt_rate[b], phase0[b], start, count, breaks[b], cum[b],
                     values[b], nseg[b], period[b], first_output, state[b], kg[b], tm[b], out_phase[b])
+
+
+@numba.njit(fastmath={"contract"})
+def _edge_block(speed, torque, factor, half_dt_rate, phase0, start, count, first_output, state, phase, tm,
+                out_phase):
+    p_prev, p_cur = state[0], state[1]
+    k, r = (start - 1) // factor, (start - 1) % factor
+    t_cur = _value(torque, k, r, factor)
+    k, r = _next(k, r, factor)  # index i = start + n below
+    t_prev, t_cur, v_cur = t_cur, _value(torque, k, r, factor), _value(speed, k, r, factor)
+    j_out, r_out = (start - first_output) // factor, (start - first_output) % factor
+    for n in range(count + 1):
+        # Node n: the cell edge i - 1/2, between indices i - 1 and i.
+        phase[n] = 0.5 * (p_prev + p_cur) + phase0
+        tm[n] = 0.5 * (t_prev + t_cur)
+        if n == count:
+            break
+        if r_out == 0 and 0 <= j_out < out_phase.size:
+            out_phase[j_out] = p_cur + phase0
+        j_out, r_out = _next(j_out, r_out, factor)
+        k, r = _next(k, r, factor)
+        v_next = _value(speed, k, r, factor)
+        p_prev, p_cur = p_cur, p_cur + half_dt_rate * (v_cur + v_next)
+        t_prev, t_cur, v_cur = t_cur, _value(torque, k, r, factor), v_next
+    state[0], state[1] = p_prev, p_cur
+
+
+@numba.njit(parallel=True)
+def edge_batch(speed, torque, factor, half_dt_rate, phase0, start, count, first_output, state, phase, tm, out_phase):
+    """Phase and torque at the cell edges start - 1/2 .. start + count - 1/2 (B scenarios, in parallel).
+
+    The phase at an edge is the mean of its two neighbours', the torque exactly
+    its linear value. ``state`` (B, 2) carries the relative phase at indices
+    start - 1 and start from block to block (the phases are the same bits as
+    ``drive_phases``'); the absolute phase is relative + phase0. The absolute
+    phase at the output samples (indices first_output + j factor) in the block
+    goes to ``out_phase[:, j]``. phase, tm: (B, count + 1), written.
+    """
+    for b in numba.prange(speed.shape[0]):
+        _edge_block(speed[b], torque[b], factor, half_dt_rate[b], phase0[b], start, count, first_output, state[b],
+                    phase[b], tm[b], out_phase[b])
 
 
 def start_state(speed: np.ndarray, factor: int, half_dt_rate: float, phase0: float, breaks, cum, values, nseg,

@@ -16,6 +16,7 @@ T = [0, 0, T_M, 0, 0, 0, 0, (Z2/Z1) T_M], orthogonal to the rigid-body mode.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -183,6 +184,11 @@ class ModalForm:
 
     @classmethod
     def from_gearbox(cls, gb: Gearbox) -> ModalForm:
+        """The modal form of a gear stage (cached: the same gearbox gives the same, read-only, object)."""
+        return _modal_form(cls, gb)
+
+    @classmethod
+    def _from_gearbox(cls, gb: Gearbox) -> ModalForm:
         lam, shapes = scipy.linalg.eigh(mean_stiffness_matrix(gb), mass_matrix(gb))
         lam = np.where(np.abs(lam) < 1e-12 * np.abs(lam).max(), 0.0, lam)
         return cls(
@@ -210,3 +216,12 @@ def modal_static_deflection(lam: np.ndarray, u: np.ndarray, mesh_stiffness_N_per
     """Minimum-norm solution of (diag(lam) + Kg u u^T) eta = force: no part along the free rotation."""
     k = np.diag(lam) + mesh_stiffness_N_per_m * np.outer(u, u)
     return np.linalg.lstsq(k, force, rcond=1e-12)[0]
+
+
+@functools.lru_cache(maxsize=64)
+def _modal_form(cls, gb: Gearbox) -> ModalForm:
+    form = cls._from_gearbox(gb)
+    for value in vars(form).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False  # shared between callers
+    return form

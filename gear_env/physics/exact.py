@@ -1,120 +1,333 @@
-"""Exact propagation for piecewise-constant Kg (the reference solution).
+"""Exponential propagation for piecewise-constant Kg: exact up to roundoff, and the fastest solver.
 
 Between two stiffness switches the modal system is linear time-invariant,
-x' = A_k x + b T_M(t) with x = [eta, eta'] and T_M linear between grid nodes.
+x' = A_k x + b T_M(t) with x = [eta, eta'] and T_M linear between nodes.
 In the eigenbasis of A_k each component evolves as
 
     z(t + h) = exp(l h) z + b_k h [f_a phi1(l h) + (f_b - f_a) phi2(l h)],
 
 phi1(x) = (e^x - 1)/x and phi2(x) = (e^x - 1 - x)/x^2, exact for a linear
 torque. At each switch (a phase breakpoint of ``MeshStiffness``, located by
-the linear phase between nodes) the state moves to the next segment's
-eigenbasis. The only error left is roundoff.
+the linear phase between nodes) the state moves to the next level's
+eigenbasis through a precomputed transition matrix. A step with no switch in
+it, the common case, uses factors precomputed for the regular step. The step
+size therefore does not limit accuracy, only how finely the output is
+sampled (``simulate`` samples at 4 x the sensor rate).
+
+The state is real, so the coordinates on conjugate eigenvalues are
+conjugate: only one of each pair is propagated (7 complex coordinates for
+the 14 states), and the outputs take twice its real part.
+
+The free rotation of the train (the null vector of diag(lam) + Kg u u^T,
+the same for every Kg) is unforced, since the torques balance, and the
+bearings do not see it. It is removed first: that leaves A_k nonsingular and
+its eigenvectors well conditioned however small the mass damping.
 """
 
 from __future__ import annotations
 
 import cmath
+import functools
+from collections.abc import Sequence
 
 import numba
 import numpy as np
 
 from gear_env.physics.dynamics import ModalForm
-from gear_env.physics.mesh import MeshStiffness
+from gear_env.physics.mesh import MeshStiffness, mesh_arrays, mesh_segment
+from gear_env.physics.params import Gearbox
 
-__all__ = ["exact_velocities"]
+__all__ = ["ExactSystems", "exact_velocities", "rotation_free_basis"]
+
+
+def rotation_free_basis(modal: ModalForm) -> np.ndarray:
+    """(8, 7) orthonormal modal basis that leaves out the free rotation of the train.
+
+    The modes of Kbar with lam = 0 (the two shaft lines turning freely) share
+    the damping alpha, and within them the mesh strains only the direction of
+    u; the basis keeps that direction and the modes with lam > 0. In it the
+    equations keep their form (diagonal lam and c plus the rank-one mesh term)
+    for every Kg.
+    """
+    zero = modal.lam == 0.0
+    basis = np.zeros((modal.lam.size, modal.lam.size - int(zero.sum()) + 1))
+    basis[~zero, :-1] = np.eye(basis.shape[1] - 1)
+    basis[zero, -1] = modal.u[zero] / np.linalg.norm(modal.u[zero])
+    return basis
+
+
+@functools.lru_cache(maxsize=256)
+def _level(gearbox: Gearbox, kg: float) -> tuple[np.ndarray, ...]:
+    """Eigen-decomposition of the state matrix at Kg = ``kg`` (cached: healthy levels recur every episode).
+
+    Returns (basis, lam, vecs, inv, forcing, pairs): the eigenvalues are
+    ordered as the ``pairs`` with positive imaginary part, then the real
+    ones, then the conjugates of the first, in the same order. A real state
+    has conjugate components on conjugate eigenvalues, so only the first
+    ``lam.size - pairs`` are propagated.
+    """
+    modal = ModalForm.from_gearbox(gearbox)
+    basis = rotation_free_basis(modal)
+    n = basis.shape[1]
+    u = basis.T @ modal.u
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -(basis.T @ (modal.lam[:, None] * basis) + kg * np.outer(u, u))
+    a[n:, n:] = -(basis.T @ (modal.c[:, None] * basis) + modal.mesh_damping * np.outer(u, u))
+    lam, vecs = np.linalg.eig(a)
+    # LAPACK (dgeev) returns a conjugate pair consecutively, positive imaginary part first, with
+    # conjugate eigenvectors: pair by position (equal eigenvalues, e.g. at Kg = 0, stay apart).
+    up = np.flatnonzero(lam.imag > 0)
+    order = np.concatenate([up, np.flatnonzero(lam.imag == 0), up + 1])
+    if sorted(order) != list(range(lam.size)) or np.any(lam[up + 1] != np.conj(lam[up])):
+        raise np.linalg.LinAlgError(f"the eigenvalues at Kg = {kg} N/m do not come in conjugate pairs")
+    lam, vecs = lam[order], vecs[:, order]
+    inv = np.linalg.inv(vecs)
+    result = (basis, lam, vecs, inv, inv[:, n:] @ (basis.T @ modal.g), up.size)
+    for x in result[:-1]:
+        x.flags.writeable = False
+    return result
+
+
+class ExactSystems:
+    """The state matrix at each stiffness level of B scenarios, decomposed and padded for the kernel.
+
+    Args:
+        gearboxes: each scenario's gear stage.
+        meshes: Kg of each scenario.
+        rows: (B, r, 8) rows that map the modal velocity to the outputs (scaled by 1 / dt, their changes
+            over a step are the cell-mean accelerations).
+        h: the regular step [s] whose factors are precomputed.
+    """
+
+    def __init__(self, gearboxes: Sequence[Gearbox], meshes: Sequence[MeshStiffness], rows: np.ndarray, h: float):
+        per = [np.unique(mesh.values, return_inverse=True) for mesh in meshes]
+        levels = [[_level(gb, float(kg)) for kg in lv] for gb, (lv, _) in zip(gearboxes, per, strict=True)]
+        m = levels[0][0][1].size
+        shape = (len(meshes), max(len(lv) for lv in levels), m)
+        b_count, n_lev, _ = shape
+        self.lam = np.zeros(shape, complex)
+        self.forcing = np.zeros(shape, complex)
+        self.pairs = np.zeros(shape[:2], np.int64)
+        self.kept = np.zeros(shape[:2], np.int64)
+        self.trans = np.zeros((b_count, n_lev, n_lev, m, m), complex)
+        # Output rows (real, imaginary parts), doubled on the pairs: 2 Re(o z) counts the conjugate too.
+        self.out_rows = np.zeros((b_count, n_lev, 2, rows.shape[1], m))
+        self.seg_level = np.zeros((b_count, max(mesh.values.size for mesh in meshes)), np.int64)
+        self._starts = []
+        for b, (lv, (_, seg_level)) in enumerate(zip(levels, per, strict=True)):
+            for j, (basis, lam, vecs, inv, forcing, pairs) in enumerate(lv):
+                self.lam[b, j], self.forcing[b, j], self.pairs[b, j], self.kept[b, j] = lam, forcing, pairs, m - pairs
+                o = rows[b] @ basis @ vecs[m // 2:]
+                o[:, :pairs] *= 2.0
+                o[:, m - pairs:] = 0.0  # the conjugates: counted by the doubled pairs, never propagated
+                self.out_rows[b, j] = o.real, o.imag
+                for i, level in enumerate(lv):
+                    self.trans[b, i, j] = inv @ level[2]  # from level i's eigenbasis to level j's
+            self.seg_level[b, : seg_level.size] = seg_level
+            self._starts.append(lv)
+        self.mesh = mesh_arrays(meshes)
+        self.h = float(h)
+        # exp(l h), h phi1(l h) b, h phi2(l h) b as (real, imaginary) rows.
+        self.regular = np.empty((b_count, n_lev, 6, m))
+        _regular_factors(self.lam, self.forcing, self.h, self.regular)
+
+    def start(self, eta0: np.ndarray, phase0: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Kernel state at rest at modal displacements eta0 (B, 8) and phases phase0 (B,).
+
+        eta0 must have no part along the free rotation (a static deflection has none).
+        The state: the eigen-coordinates (real and imaginary parts), (whole periods, segment) of
+        the phase, and the outputs at the current node.
+        """
+        breaks, _, _, nseg, period = self.mesh
+        z = np.zeros((2, *self.lam.shape[::2]))
+        cursor = np.empty((len(self._starts), 2))
+        for b, lv in enumerate(self._starts):
+            turns, _, seg = mesh_segment(float(phase0[b]), breaks[b], int(nseg[b]), float(period[b]))
+            cursor[b] = turns, seg
+            basis, _, _, inv, _, _ = lv[self.seg_level[b, seg]]
+            zb = inv @ np.concatenate([basis.T @ eta0[b], np.zeros(basis.shape[1])])
+            z[0, b], z[1, b] = zb.real, zb.imag
+        return z, cursor, np.zeros((len(self._starts), self.out_rows.shape[3]))
+
+    def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray,
+                  state: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Advance ``state`` over the nodes; the changes of the outputs (B, N - 1, r) from node to node.
+
+        Args:
+            steps: (N - 1,) node spacings [s]; a step equal to ``h`` uses the precomputed factors.
+            phase, torque: (B, N) mesh phase [cycles] and motor torque [N m] at the nodes, linear in between;
+                node 0 is where the state is.
+            state: from ``start`` or the previous call; updated.
+        """
+        out = np.empty((phase.shape[0], steps.size, self.out_rows.shape[3]))
+        breaks, _, _, nseg, period = self.mesh
+        kernel = _batch_kernel(int(self.kept.max()))
+        kernel(steps, phase, torque, self.h, breaks, nseg, period, self.seg_level, self.lam, self.forcing, self.regular,
+               self.pairs, self.kept, self.trans, self.out_rows, *state, out)
+        return out
+
+
+# Not cached (cache=True) here or in any function a kernel calls: a kernel compiled in this process
+# linking a callee loaded from numba's cache measured different bits from a fresh compile.
+@numba.njit
+def _phi012(x):
+    """exp(x), phi1(x), phi2(x); series below |x| = 1e-3, where the closed forms cancel."""
+    ex = cmath.exp(x)
+    if abs(x) < 1e-3:
+        return ex, 1.0 + x / 2.0 + x * x / 6.0 + x**3 / 24.0, 0.5 + x / 6.0 + x * x / 24.0 + x**3 / 120.0
+    return ex, (ex - 1.0) / x, (ex - 1.0 - x) / (x * x)
+
+
+@numba.njit
+def _regular_factors(lam, forcing, h, out):
+    for b in range(lam.shape[0]):
+        for j in range(lam.shape[1]):
+            for k in range(lam.shape[2]):
+                e0, e1, e2 = _phi012(lam[b, j, k] * h)
+                p1 = forcing[b, j, k] * h * e1
+                p2 = forcing[b, j, k] * h * e2
+                out[b, j, 0, k], out[b, j, 1, k] = e0.real, e0.imag
+                out[b, j, 2, k], out[b, j, 3, k] = p1.real, p1.imag
+                out[b, j, 4, k], out[b, j, 5, k] = p2.real, p2.imag
+
+
+@numba.njit(fastmath={"contract"})
+def _generic_step(p0, p1, hstep, f0, df, turn, seg, lev, breaks, nseg, period, seg_level, lam, forcing, pairs, kept,
+                  trans, zr, zi, full):
+    """One step split at the stiffness switches in it (or of irregular length); returns (turn, seg, lev)."""
+    m = zr.size
+    s = 0.0
+    while True:
+        nxt = turn * period + breaks[seg + 1]
+        end = (nxt - p0) / (p1 - p0) if nxt < p1 else 1.0
+        hs = (end - s) * hstep
+        fa = f0 + df * s
+        fb = f0 + df * end
+        for k in range(kept[lev]):
+            e0, e1, e2 = _phi012(lam[lev, k] * hs)
+            z = e0 * complex(zr[k], zi[k]) + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2)
+            zr[k], zi[k] = z.real, z.imag
+        if end >= 1.0:
+            return turn, seg, lev
+        s = end
+        seg += 1
+        if seg == nseg:
+            seg = 0
+            turn += 1.0
+        new = seg_level[seg]
+        if new != lev:
+            # The whole state (the kept components and the conjugates of the pairs) into the new basis.
+            nk = kept[lev]
+            for k in range(nk):
+                full[k] = complex(zr[k], zi[k])
+            for k in range(pairs[lev]):
+                full[nk + k] = complex(zr[k], -zi[k])
+            for k in range(kept[new]):
+                acc = 0j
+                for j in range(m):
+                    acc += trans[lev, new, k, j] * full[j]
+                zr[k], zi[k] = acc.real, acc.imag
+            lev = new
+
+
+def _kernel_source(kept: int) -> str:
+    """Source of the one-scenario kernel with the first ``kept`` eigen-coordinates unrolled into scalars.
+
+    A regular step without a switch (nearly every step) updates the
+    coordinates in registers: z <- exp(l h) z + h phi1 b f0 + h phi2 b (f1 - f0).
+    Steps with a switch go through ``_generic_step`` on arrays. Unrolling
+    measured 2x faster than the loop, which round-trips z through memory.
+    """
+    ks = range(kept)
+
+    def load_factors(indent: str) -> list[str]:
+        return [indent + f"e{k}, s{k}, a{k}, b{k}, c{k}, d{k} = f[0, {k}], f[1, {k}], f[2, {k}], f[3, {k}], "
+                f"f[4, {k}], f[5, {k}]" for k in ks] + [indent + "o = out_rows[lev]"]
+
+    def load_state(indent: str) -> list[str]:
+        return [indent + f"zr{k}, zi{k} = zr[{k}], zi[{k}]" for k in ks]
+
+    def store_state(indent: str) -> list[str]:
+        return [indent + f"zr[{k}], zi[{k}] = zr{k}, zi{k}" for k in ks]
+
+    lines = [
+        "def propagate(steps, phase, tm, h, breaks, nseg, period, seg_level, lam, forcing, regular, pairs, kept,",
+        "              trans, out_rows, zr, zi, cursor, last, out):",
+        "    full = np.empty(zr.size, np.complex128)",
+        "    turn = cursor[0]",
+        "    seg = int(cursor[1])",
+        "    lev = seg_level[seg]",
+        "    f = regular[lev]",
+        *load_factors("    "),
+        *load_state("    "),
+        "    for i in range(steps.size):",
+        "        f0 = tm[i]",
+        "        df = tm[i + 1] - f0",
+        "        if turn * period + breaks[seg + 1] >= phase[i + 1] and steps[i] == h:",
+        *[f"            zr{k}, zi{k} = (e{k} * zr{k} - s{k} * zi{k} + a{k} * f0 + c{k} * df, "
+          f"e{k} * zi{k} + s{k} * zr{k} + b{k} * f0 + d{k} * df)" for k in ks],
+        "        else:",
+        *store_state("            "),
+        "            turn, seg, new = _generic_step(phase[i], phase[i + 1], steps[i], f0, df, turn, seg, lev, breaks,",
+        "                                           nseg, period, seg_level, lam, forcing, pairs, kept, trans, zr, zi,",
+        "                                           full)",
+        *load_state("            "),
+        "            if new != lev:",
+        "                lev = new",
+        "                f = regular[lev]",
+        *load_factors("                "),
+        "        for r in range(out.shape[1]):",
+        "            y = " + " + ".join(f"(o[0, r, {k}] * zr{k} - o[1, r, {k}] * zi{k})" for k in ks),
+        "            out[i, r] = y - last[r]",
+        "            last[r] = y",
+        *store_state("    "),
+        "    cursor[0] = turn",
+        "    cursor[1] = seg",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+@functools.cache
+def _batch_kernel(kept: int):
+    """The compiled batch kernel for ``kept`` propagated coordinates (compiled on first use)."""
+    namespace = {"np": np, "_generic_step": _generic_step}
+    exec(_kernel_source(kept), namespace)  # noqa: S102 - our own generated source
+    # "contract" lets LLVM fuse multiply-adds; the operation order stays fixed.
+    one = numba.njit(fastmath={"contract"})(namespace["propagate"])
+
+    @numba.njit(parallel=True)
+    def batch(steps, phase, tm, h, breaks, nseg, period, seg_level, lam, forcing, regular, pairs, kept, trans,
+              out_rows, z, cursor, last, out):
+        # Parallel over scenarios; each runs serially on one thread, so results do not depend on the thread count.
+        for b in numba.prange(phase.shape[0]):
+            one(steps, phase[b], tm[b], h, breaks[b], nseg[b], period[b], seg_level[b], lam[b], forcing[b],
+                regular[b], pairs[b], kept[b], trans[b], out_rows[b], z[0, b], z[1, b], cursor[b], last[b], out[b])
+
+    return batch
 
 
 def exact_velocities(
-    modal: ModalForm,
+    gearbox: Gearbox,
     mesh: MeshStiffness,
     t: np.ndarray,
     phase: np.ndarray,
     motor_torque: np.ndarray,
     eta0: np.ndarray,
 ) -> np.ndarray:
-    """Bearing velocities (x1, y1, x2, y2) [m/s] at the nodes ``t``.
+    """Bearing velocities (x1, y1, x2, y2) [m/s] at the nodes ``t``, for one scenario.
 
     Args:
-        modal: the modal equations.
+        gearbox: the gear stage.
         mesh: Kg as a function of the phase.
         t: increasing node times [s]; the phase and the torque are linear between them.
         phase: mesh phase at the nodes [cycles], increasing.
         motor_torque: T_M at the nodes [N m].
-        eta0: modal displacement at t[0] (the velocity starts at zero).
+        eta0: modal displacement at t[0], with no free rotation (the velocity starts at zero).
     """
-    levels, seg_level = np.unique(mesh.values, return_inverse=True)
-    n = modal.lam.size
-    lam_e = np.empty((levels.size, 2 * n), complex)
-    vecs = np.empty((levels.size, 2 * n, 2 * n), complex)
-    inv = np.empty_like(vecs)
-    forcing = np.empty((levels.size, 2 * n), complex)
-    for j, kg in enumerate(levels):
-        a = np.zeros((2 * n, 2 * n))
-        a[:n, n:] = np.eye(n)
-        a[n:, :n] = -(np.diag(modal.lam) + kg * np.outer(modal.u, modal.u))
-        a[n:, n:] = -(np.diag(modal.c) + modal.mesh_damping * np.outer(modal.u, modal.u))
-        lam_e[j], vecs[j] = np.linalg.eig(a)
-        inv[j] = np.linalg.inv(vecs[j])
-        forcing[j] = inv[j][:, n:] @ modal.g
-    x0 = np.concatenate([eta0, np.zeros(n)])
-    out = np.empty((t.size, modal.bearing_rows.shape[0]))
-    _propagate(
-        np.asarray(t, float), np.asarray(phase, float), np.asarray(motor_torque, float),
-        mesh.breaks, seg_level.astype(np.int64), float(mesh.period),
-        lam_e, vecs, inv, forcing, modal.bearing_rows, x0, out,
-    )
-    return out
-
-
-@numba.njit(cache=True)
-def _phi12(x):
-    if abs(x) < 1e-3:
-        return 1.0 + x / 2.0 + x * x / 6.0 + x**3 / 24.0, 0.5 + x / 6.0 + x * x / 24.0 + x**3 / 120.0
-    ex = cmath.exp(x)
-    return (ex - 1.0) / x, (ex - 1.0 - x) / (x * x)
-
-
-@numba.njit(cache=True)
-def _propagate(t, phase, tm, breaks, seg_level, period, lam_e, vecs, inv, forcing, rows, x0, out):
-    m = x0.size
-    n = m // 2
-    nseg = seg_level.size
-    turn = np.floor(phase[0] / period)
-    rest = phase[0] - turn * period
-    seg = np.searchsorted(breaks, rest, side="right") - 1
-    seg = min(max(seg, 0), nseg - 1)
-    lev = seg_level[seg]
-    z = inv[lev] @ (x0 + 0j)
-    out[0] = rows @ x0[n:]
-    for i in range(t.size - 1):
-        p0 = phase[i]
-        p1 = phase[i + 1]
-        h = t[i + 1] - t[i]
-        f0 = tm[i]
-        f1 = tm[i + 1]
-        s = 0.0
-        while True:
-            nxt = turn * period + breaks[seg + 1]
-            end = (nxt - p0) / (p1 - p0) if nxt < p1 else 1.0
-            hs = (end - s) * h
-            fa = f0 + (f1 - f0) * s
-            fb = f0 + (f1 - f0) * end
-            for k in range(m):
-                lh = lam_e[lev, k] * hs
-                e1, e2 = _phi12(lh)
-                z[k] = cmath.exp(lh) * z[k] + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2)
-            if end >= 1.0:
-                break
-            s = end
-            seg += 1
-            if seg == nseg:
-                seg = 0
-                turn += 1.0
-            new = seg_level[seg]
-            if new != lev:
-                x = (vecs[lev] @ z).real
-                z = inv[new] @ (x + 0j)
-                lev = new
-        x = (vecs[lev] @ z).real
-        out[i + 1] = rows @ x[n:]
+    steps = np.diff(np.asarray(t, float))
+    rows = ModalForm.from_gearbox(gearbox).bearing_rows
+    systems = ExactSystems([gearbox], [mesh], rows[None], float(np.median(steps)))
+    state = systems.start(np.asarray(eta0, float)[None], np.asarray(phase[:1], float))
+    jumps = systems.propagate(steps, np.asarray(phase, float)[None], np.asarray(motor_torque, float)[None], state)
+    return np.concatenate([np.zeros((1, 4)), np.cumsum(jumps[0], axis=0)])

@@ -109,21 +109,29 @@ class MeshStiffness:
         base = pair_profile(gearbox)
         c = gearbox.contact_ratio
 
-        def profile(pair: int) -> tuple[np.ndarray, np.ndarray]:
+        def profile(acting: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
             breaks, values = base
-            for m in modifiers:
-                if m.acts_on(pair, gearbox):
-                    breaks, values = m.apply(breaks, values)
+            for i in acting:
+                breaks, values = modifiers[i].apply(breaks, values)
             return breaks, values
 
-        all_breaks, all_values = [], []
-        for k in range(period):
-            # Cycle k: pair k on s = u, pair k - 1 on s = u + 1 (while u < c - 1).
-            b0, v0 = profile(k)
-            b1, v1 = profile((k - 1) % period)
+        def cycle(acting0: tuple[int, ...], acting1: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+            # Pair k on s = u, pair k - 1 on s = u + 1 (while u < c - 1).
+            b0, v0 = profile(acting0)
+            b1, v1 = profile(acting1)
             cuts = np.union1d(b0[b0 < 1.0], b1[b1 >= 1.0] - 1.0)
             cuts = cuts[(cuts >= 0.0) & (cuts < 1.0)]
-            kg = _piecewise(b0, v0, cuts) + np.where(cuts < c - 1.0, _piecewise(b1, v1, cuts + 1.0), 0.0)
+            return cuts, _piecewise(b0, v0, cuts) + np.where(cuts < c - 1.0, _piecewise(b1, v1, cuts + 1.0), 0.0)
+
+        # A cycle depends only on which modifiers act on its two pairs: most cycles repeat one of a few.
+        acting = [tuple(i for i, m in enumerate(modifiers) if m.acts_on(pair, gearbox)) for pair in range(period)]
+        cycles: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        all_breaks, all_values = [], []
+        for k in range(period):
+            key = (acting[k], acting[(k - 1) % period])
+            if key not in cycles:
+                cycles[key] = cycle(*key)
+            cuts, kg = cycles[key]
             all_breaks.append(k + cuts)
             all_values.append(kg)
         breaks = np.append(np.concatenate(all_breaks), float(period))

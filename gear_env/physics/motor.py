@@ -92,19 +92,26 @@ def running_speed(motor: Motor, torque_Nm: np.ndarray | float) -> np.ndarray:
             f"{motor.breakdown_torque_Nm:g} N m: it stalls and has no running speed. "
             "Lower the load or choose a stronger Motor."
         )
-    slip = _stable_slip(
-        torque.ravel(), motor.breakdown_torque_Nm, motor.breakdown_slip, motor.a, motor.b
-    )
+    rows = torque.reshape(-1, torque.shape[-1]) if torque.ndim and torque.size else torque.reshape(-1, 1)
+    slip = _stable_slip(rows, motor.breakdown_torque_Nm, motor.breakdown_slip, motor.a, motor.b)
     return (motor.synchronous_speed_rpm * (1.0 - slip)).reshape(torque.shape)
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
 def _stable_slip(torque: np.ndarray, tb: float, sb: float, a: float, b: float) -> np.ndarray:
+    # Rows (time along the last axis) in parallel, each exactly as if alone.
+    out = np.empty(torque.shape)
+    for r in numba.prange(torque.shape[0]):
+        _stable_slip_row(torque[r], tb, sb, a, b, out[r])
+    return out
+
+
+@numba.njit  # compiled into the cached _stable_slip, never cached alone (see physics.exact)
+def _stable_slip_row(torque, tb, sb, a, b, out):
     # Root of g(s) = (sb - s)^2 (a - b s^3) - s (Tb/T - 1) on [0, sb]: g is
     # strictly decreasing there (Motor checks a > b sb^3), g(0) > 0 >= g(sb).
     # Safeguarded Newton, warm-started from the previous sample: loads are
     # mostly continuous, so two or three iterations suffice.
-    out = np.empty(torque.size)
     s = 0.5 * sb
     for i in range(torque.size):
         t = torque[i]
@@ -124,7 +131,7 @@ def _stable_slip(torque: np.ndarray, tb: float, sb: float, a: float, b: float) -
                 hi = s
             dg = -2.0 * d * (a - b * s * s * s) - 3.0 * b * s * s * d * d - r
             s_new = s - g / dg
-            newton = lo < s_new < hi
+            newton = lo <= s_new <= hi  # inclusive: at the root the step may round to 0 at a bracket end
             if not newton:
                 s_new = 0.5 * (lo + hi)
             # Quadratic convergence: a Newton step of 1e-12 leaves an error far
@@ -134,4 +141,3 @@ def _stable_slip(torque: np.ndarray, tb: float, sb: float, a: float, b: float) -
             if done:
                 break
         out[i] = s
-    return out
