@@ -113,7 +113,8 @@ class GearDiagnosisEnv(gym.Env):
 
     ## Version History
 
-    - v0: initial version.
+    - v0: initial version (unreleased; it simulated with Newmark at `max_frequency_error = 3e-4`
+      until the exact solver replaced it, which changed the observations for a given seed).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}

@@ -114,7 +114,7 @@ class ExactSystems:
         # Output rows (real, imaginary parts), doubled on the pairs: 2 Re(o z) counts the conjugate too.
         self.out_rows = np.zeros((b_count, n_lev, 2, rows.shape[1], m))
         self.seg_level = np.zeros((b_count, max(mesh.values.size for mesh in meshes)), np.int64)
-        self._starts = []
+        self._levels = []
         for b, (lv, (_, seg_level)) in enumerate(zip(levels, per, strict=True)):
             for j, (basis, lam, vecs, inv, forcing, pairs) in enumerate(lv):
                 self.lam[b, j], self.forcing[b, j], self.pairs[b, j], self.kept[b, j] = lam, forcing, pairs, m - pairs
@@ -125,7 +125,7 @@ class ExactSystems:
                 for i, level in enumerate(lv):
                     self.trans[b, i, j] = inv @ level[2]  # from level i's eigenbasis to level j's
             self.seg_level[b, : seg_level.size] = seg_level
-            self._starts.append(lv)
+            self._levels.append(lv)
         self.mesh = mesh_arrays(meshes)
         self.h = float(h)
         # exp(l h), h phi1(l h) b, h phi2(l h) b as (real, imaginary) rows.
@@ -141,14 +141,14 @@ class ExactSystems:
         """
         breaks, _, _, nseg, period = self.mesh
         z = np.zeros((2, *self.lam.shape[::2]))
-        cursor = np.empty((len(self._starts), 2))
-        for b, lv in enumerate(self._starts):
+        cursor = np.empty((len(self._levels), 2))
+        for b, lv in enumerate(self._levels):
             turns, _, seg = mesh_segment(float(phase0[b]), breaks[b], int(nseg[b]), float(period[b]))
             cursor[b] = turns, seg
             basis, _, _, inv, _, _ = lv[self.seg_level[b, seg]]
             zb = inv @ np.concatenate([basis.T @ eta0[b], np.zeros(basis.shape[1])])
             z[0, b], z[1, b] = zb.real, zb.imag
-        return z, cursor, np.zeros((len(self._starts), self.out_rows.shape[3]))
+        return z, cursor, np.zeros((len(self._levels), self.out_rows.shape[3]))
 
     def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray,
                   state: tuple[np.ndarray, ...]) -> np.ndarray:
