@@ -347,21 +347,21 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
 def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     gearboxes = [s.transmission.gearbox for s in scenarios]
+    modals = [ModalForm.from_gearbox(gb) for gb in gearboxes]
     # Rows over dt: the change of the output over a step is the mean acceleration over it.
-    rows = np.stack([ModalForm.from_gearbox(gb).bearing_rows[needed] for gb in gearboxes]) / tl.dt
-    systems = ExactSystems(gearboxes, drive.meshes, rows, tl.dt)
+    systems = ExactSystems(gearboxes, drive.meshes, np.stack([m.bearing_rows[needed] for m in modals]) / tl.dt, tl.dt)
     nb = len(scenarios)
+    edges = np.stack([drive.relative_phase(b, 2) for b in range(nb)])  # relative phase at indices 0, 1
+    torque = drive.at(drive.torque, 0, 2)
+    eta0 = np.stack([m.static_deflection(mesh.mean, torque[b, 0])
+                     for b, (m, mesh) in enumerate(zip(modals, drive.meshes, strict=True))])
+    state = systems.start(eta0, edges[:, 0] + drive.phase0)
     # Nodes t_0, then the cell edges t_{i + 1/2}: the velocity jump over the cell around index i is dt times
-    # the cell's mean acceleration, what the decimator expects.
-    first = drive.evaluate(2)
-    eta0 = np.stack([ModalForm.from_gearbox(gb).static_deflection(mesh.mean, first["torque"][b, 0])
-                     for b, (gb, mesh) in enumerate(zip(gearboxes, drive.meshes, strict=True))])
-    state = systems.start(eta0, first["phase"][:, 0])
-    nodes = {k: np.concatenate([first[k][:, :1], _mid(first[k])], axis=1) for k in ("phase", "torque")}
-    systems.propagate(np.array([0.5 * tl.dt]), nodes["phase"], nodes["torque"], state)
+    # the cell's mean acceleration, what the decimator expects. First the half step to t_{1/2}.
+    half = lambda x: np.stack([x[:, 0], 0.5 * (x[:, 0] + x[:, 1])], axis=1)  # noqa: E731
+    systems.propagate(np.array([0.5 * tl.dt]), half(edges) + drive.phase0[:, None], half(torque), state)
     decimator = tl.decimator()
     outputs = [decimator.push(np.zeros((nb, len(needed), 1)))]  # index 0: in the discarded warm-up
-    edges = np.stack([drive.relative_phase(b, 2) for b in range(nb)])  # relative phase at indices 0, 1
     phase = np.empty((nb, tl.count))
     for s, e in _blocks(tl.size, nb, block_steps):
         p, tm = np.empty((nb, e - s + 1)), np.empty((nb, e - s + 1))
@@ -370,8 +370,3 @@ def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
         acc = systems.propagate(np.full(e - s, tl.dt), p, tm, state)
         outputs.append(decimator.push(np.swapaxes(acc, 1, 2)))
     return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
-
-
-def _mid(x: np.ndarray) -> np.ndarray:
-    """Midpoints of consecutive entries along the last axis."""
-    return 0.5 * (x[..., :-1] + x[..., 1:])
