@@ -236,8 +236,9 @@ def _kernel_source(kept: int) -> str:
 
     A regular step without a switch (nearly every step) updates the
     coordinates in registers: z <- exp(l h) z + h phi1 b f0 + h phi2 b (f1 - f0).
-    Steps with a switch go through ``_generic_step`` on arrays. Unrolling
-    measured 2x faster than the loop, which round-trips z through memory.
+    Steps with a switch go through ``_generic_step`` on arrays. Unrolled, a
+    step without a switch measured 1.6x faster than the loop, which
+    round-trips z through memory (1.3x on average over a healthy mesh's steps).
     """
     ks = range(kept)
 
