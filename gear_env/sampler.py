@@ -7,7 +7,9 @@ One draw (``ScenarioSampler.sample(rng)``), in this order, all from the given
    those profiles, uniformly, as it is: e.g. the paper's two cases).
 2. Mean load m ~ U(mean_torque_Nm); fluctuation amplitude A = U(0.2, 1) x the
    room left, min(max_peak_Nm - m, m - min_torque_Nm), so every load stays in
-   [min_torque_Nm, max_peak_Nm] and never stalls the motor.
+   [min_torque_Nm, max_peak_Nm] and never stalls the motor. With
+   ``torque_reference = "rated"`` these three are per unit of the motor's rated
+   torque (at the side where the load acts) and are scaled to N m first.
 3. Frequency f (repetition frequency of periodic loads, fundamental of
    harmonics, bandwidth of the random load): log-uniform over the allowed
    set, the union of ``frequency_ranges_Hz`` minus
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -55,6 +58,9 @@ from gear_env.serialize import Serializable
 
 __all__ = ["ScenarioSampler"]
 
+TorqueReference = Literal["absolute", "rated"]
+"""How the sampler's torque fields read: in N m, or per unit of the motor's rated torque."""
+
 UNTIMED_FAMILIES = ("constant", "ramp")
 """Load families without a characteristic frequency: the frequency ranges do not filter them."""
 
@@ -75,6 +81,8 @@ class ScenarioSampler(Serializable):
         mean_torque_Nm: (low, high) range of the mean load [N m].
         min_torque_Nm, max_peak_Nm: bounds every load stays within [N m];
             max_peak_Nm must not exceed the motor's breakdown torque.
+        torque_reference: ``"absolute"`` (the three torque fields in N m) or ``"rated"`` (per unit of the
+            motor's rated torque, referred to the load side: a rig's loads as fractions of its motor's rating).
         fault_probability: probability that a scenario has a fault [-].
         fault_kinds: fault kinds to draw from (see ``FAULT_KINDS``).
         fault_wheels: wheels local faults may sit on.
@@ -94,6 +102,7 @@ class ScenarioSampler(Serializable):
     mean_torque_Nm: tuple[float, float] = (8.0, 24.0)
     min_torque_Nm: float = 2.0
     max_peak_Nm: float = 30.0
+    torque_reference: TorqueReference = "absolute"
     fault_probability: float = 0.5
     fault_kinds: tuple[str, ...] = tuple(FAULT_KINDS)
     fault_wheels: tuple[str, ...] = ("pinion", "wheel")
@@ -117,9 +126,12 @@ class ScenarioSampler(Serializable):
         for field in ("frequency_ranges_Hz", "excluded_frequency_ranges_Hz"):
             for i, r in enumerate(getattr(self, field)):
                 _check_pair(name, f"{field}[{i}]", r, 0.0, math.inf, low_open=True)
+        if self.torque_reference not in get_args(TorqueReference):
+            raise ValueError(f"{name}.torque_reference = {self.torque_reference!r} must be one of "
+                             f"{get_args(TorqueReference)}")
         check_range(name, "min_torque_Nm", self.min_torque_Nm, 0.0)
-        tb = self.transmission.motor.breakdown_torque_Nm
-        limit = tb / float(motor_torque_from_load(1.0, self.transmission.gearbox, self.load_side))
+        per_nm = float(motor_torque_from_load(1.0, self.transmission.gearbox, self.load_side))
+        limit = self.transmission.motor.breakdown_torque_Nm / per_nm / self.torque_unit_Nm
         check_range(name, "max_peak_Nm", self.max_peak_Nm, self.min_torque_Nm, limit, low_open=True)
         _check_pair(name, "mean_torque_Nm", self.mean_torque_Nm, self.min_torque_Nm, self.max_peak_Nm)
         check_range(name, "fault_probability", self.fault_probability, 0.0, 1.0)
@@ -141,9 +153,18 @@ class ScenarioSampler(Serializable):
                 f"{self.excluded_frequency_ranges_Hz!r} leaves no frequency for the load families {timed}"
             )
         # Validates the fixed parts once (sensor, durations, solver, motor model).
-        Scenario(transmission=self.transmission, load=ConstantLoad(self.mean_torque_Nm[0]), sensor=self._sensor(None),
+        Scenario(transmission=self.transmission, load=ConstantLoad(self.mean_torque_Nm[0] * self.torque_unit_Nm),
+                 sensor=self._sensor(None),
                  duration_s=self.duration_s, load_side=self.load_side, motor_model=self.motor_model,
                  solver=self.solver)
+
+    @property
+    def torque_unit_Nm(self) -> float:
+        """N m per unit of the torque fields: 1, or the rated torque referred to the load side."""
+        if self.torque_reference == "absolute":
+            return 1.0
+        gb, tf = self.transmission.gearbox, self.transmission.motor.full_load_torque_Nm
+        return tf / float(motor_torque_from_load(1.0, gb, self.load_side))
 
     @property
     def allowed_frequency_ranges_Hz(self) -> tuple[tuple[float, float], ...]:
@@ -185,8 +206,9 @@ class ScenarioSampler(Serializable):
         return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
 
     def _load(self, family: str, rng: np.random.Generator):
-        m = float(rng.uniform(*self.mean_torque_Nm))
-        room = min(self.max_peak_Nm - m, m - self.min_torque_Nm)
+        unit = self.torque_unit_Nm
+        m = float(rng.uniform(*self.mean_torque_Nm)) * unit
+        room = min(self.max_peak_Nm * unit - m, m - self.min_torque_Nm * unit)
         a = float(rng.uniform(0.2, 1.0)) * room
         if family == "constant":
             return ConstantLoad(torque_Nm=m)

@@ -19,6 +19,7 @@ import numpy as np
 
 from gear_env.physics.decimate import FINAL_FACTOR
 from gear_env.physics.dynamics import modal_analysis
+from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.faults import Fault, ToothBreakage, ToothCrack, ToothSpall, Wear
 from gear_env.physics.loads import LoadProfile, SawtoothLoad
 from gear_env.physics.motor import LoadSide, MotorStallError, motor_torque_from_load
@@ -124,6 +125,8 @@ class Scenario(Serializable):
         transmission: motor and gear stage parameters.
         load: the load profile T_L(t).
         fault: a tooth fault, or ``None`` for a healthy gearbox.
+        errors: manufacturing errors of the gears as a transmission error (run-out, pitch, profile;
+            see ``ManufacturingErrors``), or ``None`` for perfect gears.
         sensor: channels, sampling rate, noise.
         duration_s: length of the output signal [s].
         seed: seeds the random load path and the sensor noise (>= 0).
@@ -136,6 +139,7 @@ class Scenario(Serializable):
     transmission: Transmission = Transmission()
     load: LoadProfile = SawtoothLoad()
     fault: Fault | None = None
+    errors: ManufacturingErrors | None = None
     sensor: Sensor = Sensor()
     duration_s: float = 1.0
     seed: int = 0
@@ -147,7 +151,8 @@ class Scenario(Serializable):
         for name, kind, what in (("transmission", Transmission, "a Transmission"), ("sensor", Sensor, "a Sensor"),
                                  ("solver", SolverSettings, "SolverSettings"),
                                  ("load", LoadProfile, "a load profile (gear_env.physics.loads)"),
-                                 ("fault", Fault | None, "a tooth fault (gear_env.physics.faults) or None")):
+                                 ("fault", Fault | None, "a tooth fault (gear_env.physics.faults) or None"),
+                                 ("errors", ManufacturingErrors | None, "ManufacturingErrors or None")):
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"Scenario.{name} = {getattr(self, name)!r} must be {what}")
         check_range("Scenario", "duration_s", self.duration_s, 0.0, low_open=True)
@@ -166,6 +171,8 @@ class Scenario(Serializable):
             )
         if self.fault is not None:
             self.fault.check(self.transmission.gearbox)
+        if self.errors is not None:
+            self.errors.check(self.transmission.gearbox)
         peak = float(motor_torque_from_load(self.load.peak_Nm, self.transmission.gearbox, self.load_side))
         tb = self.transmission.motor.breakdown_torque_Nm
         if peak > tb:

@@ -25,6 +25,7 @@ from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.decimate import Decimator
 from gear_env.physics.drive import drive_batch, drive_phases, edge_batch, start_state
 from gear_env.physics.dynamics import ModalForm
+from gear_env.physics.errors import error_at, error_tables, transmission_error
 from gear_env.physics.exact import ExactSystems
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque_from_load, running_speed
@@ -121,6 +122,7 @@ class _Drive:
         self.meshes = [MeshStiffness.from_gearbox(s.transmission.gearbox, [s.fault] if s.fault else [])
                        for s in scenarios]
         self.mesh = mesh_arrays(self.meshes)
+        self.errors = error_tables([s.transmission.gearbox for s in scenarios], [s.errors for s in scenarios])
         f = timeline.factor
         nodes = timeline.size // f + 2  # node k at internal index k f; the last one past index size
         t = (np.arange(nodes) * f - timeline.first_output) * timeline.dt
@@ -139,6 +141,16 @@ class _Drive:
         # Phase offset such that the phase is 0 at t = 0 (index first_output), bit for bit.
         self.phase0 = -np.array([self.relative_phase(b, timeline.first_output + 1)[-1]
                                  for b in range(len(scenarios))])
+
+    def error(self, phase: np.ndarray) -> np.ndarray:
+        """Transmission error e [m] of each scenario at absolute phases ``phase`` (B, n)."""
+        out = np.empty(phase.shape)
+        transmission_error(np.ascontiguousarray(phase), *self.errors, out)
+        return out
+
+    def error_at(self, b: int, phase: float) -> float:
+        """Transmission error e [m] of scenario b at one absolute phase."""
+        return float(error_at(self.errors[0][b], self.errors[1][b], phase))
 
     def relative_phase(self, b: int, count: int) -> np.ndarray:
         """Phase of scenario b at indices 0 .. count - 1, starting from 0."""
@@ -283,11 +295,12 @@ def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
     kg0 = [m.average(p[b, 0] - 0.5 * (p[b, 1] - p[b, 0]), 0.5 * (p[b, 0] + p[b, 1]))
            for b, m in enumerate(drive.meshes)]
     state = np.zeros((nb, 3, lam.shape[1]))
+    te_last = np.array([drive.error_at(b, p[b, 0]) for b in range(nb)])  # e at the last node
     for b, m in enumerate(modal):
         torque = first["torque"][b, 0]
-        eta = m.static_deflection(drive.meshes[b].mean, torque)
+        eta = m.static_deflection(drive.meshes[b].mean, torque, te_last[b])
         state[b, 0] = eta
-        state[b, 2] = m.g * torque - m.lam * eta - kg0[b] * m.u * (m.u @ eta)
+        state[b, 2] = m.g * torque + kg0[b] * te_last[b] * m.u - m.lam * eta - kg0[b] * m.u * (m.u @ eta)
     decimator = tl.decimator()
     outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, needed, None])]
     breaks, cum, values, nseg, period = drive.mesh
@@ -296,12 +309,15 @@ def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
     phase = np.empty((nb, tl.count))
     beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
     for s, e in _blocks(tl.size, nb, block_steps):
-        kg = np.empty((nb, e - s))
-        tm = np.empty((nb, e - s))
+        kg, tm, node_phase = np.empty((nb, e - s)), np.empty((nb, e - s)), np.empty((nb, e - s))
         drive_batch(drive.speed, drive.torque, tl.factor, drive.half_dt_rate, drive.phase0, s, e - s, breaks, cum,
-                    values, nseg, period, tl.first_output, drive_state, kg, tm, phase)
+                    values, nseg, period, tl.first_output, drive_state, kg, tm, node_phase, phase)
+        # The transmission error's mesh force Kg e + c_m e' at the step ends (e' from the step's change).
+        te = drive.error(node_phase)
+        te_force = kg * te + cm[:, None] / tl.dt * np.diff(te, axis=1, prepend=te_last[:, None])
+        te_last = te[:, -1]
         out = np.empty((nb, e - s, rows.shape[1]))
-        newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, tm, state, out)
+        newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, tm, te_force, state, out)
         # Only the recorded channels go through the anti-alias filters.
         outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
     return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
@@ -322,11 +338,12 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
     state = np.zeros((nb, 3, lam.shape[1]))
     for b, f in enumerate(forms):
         torque = first["torque"][b, 0]
-        eta = f.static_deflection(drive.meshes[b].mean, torque)
+        e0 = drive.error_at(b, first["phase"][b, 0])
+        eta = f.static_deflection(drive.meshes[b].mean, torque, e0)
         state[b, 0] = eta
         state[b, 1, f.rigid] = first["speed"][b, 0] * (2.0 * math.pi / 60.0) / f.speed_row[f.rigid]
         kg0 = drive.meshes[b].sample(first["phase"][b, 0])
-        state[b, 2] = (f.g_motor + f.g_load) * torque - f.lam * eta - kg0 * f.u * (f.u @ eta)
+        state[b, 2] = (f.g_motor + f.g_load) * torque + kg0 * e0 * f.u - f.lam * eta - kg0 * f.u * (f.u @ eta)
     decimator = tl.decimator()
     outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, needed, None])]
     picked: dict[str, list[np.ndarray]] = {"speed": [], "phase": [], "torque": []}
@@ -336,7 +353,7 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
         out = np.empty((nb, e - s, rows.shape[1]))
         aux = np.empty((nb, e - s, 4))
         coupled_batch(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, tl.dt, motor, z1,
-                      drive.phase0, *drive.mesh, drive.at(drive.torque, s, e - s), state, out, aux)
+                      drive.phase0, *drive.mesh, *drive.errors, drive.at(drive.torque, s, e - s), state, out, aux)
         outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
         for name, col in (("speed", 0), ("phase", 1), ("torque", 3)):
             picked[name].append(_output_phase(aux[..., col], idx, tl))
@@ -353,13 +370,15 @@ def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
     nb = len(scenarios)
     edges = np.stack([drive.relative_phase(b, 2) for b in range(nb)])  # relative phase at indices 0, 1
     torque = drive.at(drive.torque, 0, 2)
-    eta0 = np.stack([m.static_deflection(mesh.mean, torque[b, 0])
+    start = edges[:, 0] + drive.phase0
+    eta0 = np.stack([m.static_deflection(mesh.mean, torque[b, 0], drive.error_at(b, start[b]))
                      for b, (m, mesh) in enumerate(zip(modals, drive.meshes, strict=True))])
-    state = systems.start(eta0, edges[:, 0] + drive.phase0)
+    state = systems.start(eta0, start)
     # Nodes t_0, then the cell edges t_{i + 1/2}: the velocity jump over the cell around index i is dt times
     # the cell's mean acceleration, what the decimator expects. First the half step to t_{1/2}.
     half = lambda x: np.stack([x[:, 0], 0.5 * (x[:, 0] + x[:, 1])], axis=1)  # noqa: E731
-    systems.propagate(np.array([0.5 * tl.dt]), half(edges) + drive.phase0[:, None], half(torque), state)
+    p = half(edges) + drive.phase0[:, None]
+    systems.propagate(np.array([0.5 * tl.dt]), p, half(torque), drive.error(p), state)
     decimator = tl.decimator()
     outputs = [decimator.push(np.zeros((nb, len(needed), 1)))]  # index 0: in the discarded warm-up
     phase = np.empty((nb, tl.count))
@@ -367,6 +386,6 @@ def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
         p, tm = np.empty((nb, e - s + 1)), np.empty((nb, e - s + 1))
         edge_batch(drive.speed, drive.torque, tl.factor, drive.half_dt_rate, drive.phase0, s, e - s, tl.first_output,
                    edges, p, tm, phase)
-        acc = systems.propagate(np.full(e - s, tl.dt), p, tm, state)
+        acc = systems.propagate(np.full(e - s, tl.dt), p, tm, drive.error(p), state)
         outputs.append(decimator.push(np.swapaxes(acc, 1, 2)))
     return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}

@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 from gear_env import ConstantLoad, Gearbox, Scenario, SineLoad, SolverSettings, Transmission, simulate
 from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.dynamics import damping_matrix, mass_matrix, rigid_body_mode, stiffness_matrix
+from gear_env.physics.errors import error_tables
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque, running_speed
 from gear_env.simulate import _Timeline
@@ -27,7 +28,7 @@ def test_rigid_body_rotation_follows_the_torque_balance():
     coupled_batch(*(x[None] for x in (f.lam, f.c, f.u, f.g_motor, f.g_load, f.bearing_rows, f.speed_row,
                                       f.angle_row)), np.array([f.mesh_damping]), 0.25, 0.5, dt,
                   motor_array(Transmission().motor)[None], np.array([20.0]), np.array([0.0]),
-                  *mesh_arrays([mesh]), load, state, out, aux)
+                  *mesh_arrays([mesh]), *error_tables([g], [None]), load, state, out, aux)
     # Rigid coordinate: eta_r'' = (T_M - T_L) / sqrt(I_eq); trapezoid (gamma = 1/2) of it.
     acc = (aux[0, :, 3] - load[0]) / np.sqrt(f.inertia_kg_m2)
     np.testing.assert_allclose(state[0, 2, f.rigid], acc[-1], rtol=1e-12)

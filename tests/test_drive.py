@@ -33,10 +33,13 @@ def run_blocks(mesh, speed, torque, phase0, total, block):
     arrays = [a[0] for a in mesh_arrays([mesh])]
     state = start_state(speed, FACTOR, HALF_DT_RATE, phase0, *arrays)
     kg, tm, out_phase = np.empty(total), np.empty(total), np.full(total // FACTOR + 1, np.nan)
+    node_phase = np.empty(total)
     for s in range(1, total + 1, block):
         e = min(s + block, total + 1)
         drive_block(speed, torque, FACTOR, HALF_DT_RATE, phase0, s, e - s, *arrays, 0, state,
-                    kg[s - 1:e - 1], tm[s - 1:e - 1], out_phase)
+                    kg[s - 1:e - 1], tm[s - 1:e - 1], node_phase[s - 1:e - 1], out_phase)
+    # The phase at every node, of which the output samples are every FACTOR-th.
+    np.testing.assert_array_equal(node_phase[FACTOR - 1::FACTOR], out_phase[1:node_phase[FACTOR - 1::FACTOR].size + 1])
     return kg, tm, out_phase
 
 

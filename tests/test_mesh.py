@@ -39,7 +39,7 @@ def test_tooth_modifiers_plug_in_per_tooth():
     kg2 = mesh.sample(np.arange(20) + 0.3)
     np.testing.assert_allclose(kg2[[3, 4]], 1.875e8)
     assert np.all(np.delete(kg2, [3, 4]) == 2.5e8)
-    both = MeshStiffness.from_gearbox(Gearbox(pinion_teeth=3, wheel_teeth=4),
+    both = MeshStiffness.from_gearbox(Gearbox(pinion_teeth=3, wheel_teeth=4, wheel_base_radius_m=0.02819 * 4 / 3),
                                       [ToothCrack("pinion", 0, half), ToothCrack("wheel", 1, half)])
     assert both.period == 12
     with pytest.raises(ValueError, match=r"ToothCrack.tooth = 20 is outside \[0, 19\]: the pinion has 20 teeth"):

@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 
 from gear_env import Gearbox
-from gear_env.physics.dynamics import ModalForm, damping_matrix, mass_matrix, stiffness_matrix, torque_direction
+from gear_env.physics.dynamics import (
+    ModalForm,
+    damping_matrix,
+    mass_matrix,
+    mesh_vector,
+    stiffness_matrix,
+    torque_direction,
+)
 from gear_env.physics.newmark import NDOF, newmark_batch, newmark_frequency_error, steps_per_output
 
 
@@ -27,7 +34,7 @@ def run_sdof(omega, zeta, u0, kg, x0, t_end, dt, beta=0.25, gamma=0.5):
     state[0, 2, 0] = -(omega**2) * x0
     out = np.empty((1, n, 4))
     newmark_batch(lam[None], c[None], u[None], np.zeros((1, NDOF)), np.zeros(1), rows[None], beta, gamma, dt,
-                  np.full((1, n), kg), np.zeros((1, n)), state, out)
+                  np.full((1, n), kg), np.zeros((1, n)), np.zeros((1, n)), state, out)
     return state[0, 0, 0], out[0, :, 0]
 
 
@@ -69,30 +76,36 @@ def test_internal_step_meets_the_criterion():
 
 
 def test_kernel_equals_dense_newmark_in_physical_coordinates():
-    """Second route: M, C, K(t) assembled in physical coordinates and solved densely each step."""
+    """Second route: M, C, K(t) assembled in physical coordinates and solved densely each step, with a
+    transmission error: the mesh force Kg (v.q - err) + c_m (v.q' - err') as the potential energy gives it."""
     g = Gearbox(mesh_damping_ratio=0.05)
     mf = ModalForm.from_gearbox(g)
-    m, c, e = mass_matrix(g), damping_matrix(g), torque_direction(g)
+    m, c, e, v_mesh = mass_matrix(g), damping_matrix(g), torque_direction(g), mesh_vector(g)
     dt, n = 2e-6, 400
     rng = np.random.default_rng(3)
     kg = np.where(rng.random(n + 1) < 0.6, 2.5e8, 1.25e8)
     tm = 15 + 5 * rng.random(n + 1)
+    err = 2e-6 * np.sin(np.arange(n + 1) * 0.05)  # [m]: Kg err is as large as the torque's mesh force
+    derr = np.diff(err, prepend=err[0]) / dt
+    te_force = kg * err + mf.mesh_damping * derr
     eta0 = mf.static_deflection(2e8, tm[0])
     q = mf.shapes @ eta0
     v = np.zeros(8)
-    a = np.linalg.solve(m, e * tm[0] - stiffness_matrix(g, kg[0]) @ q)
+    a = np.linalg.solve(m, e * tm[0] + te_force[0] * v_mesh - stiffness_matrix(g, kg[0]) @ q)
     ref = []
     for i in range(1, n + 1):
         k = stiffness_matrix(g, kg[i])
         qs, vs = q + dt * v + 0.25 * dt * dt * a, v + 0.5 * dt * a
-        a = np.linalg.solve(m + 0.5 * dt * c + 0.25 * dt * dt * k, e * tm[i] - c @ vs - k @ qs)
+        a = np.linalg.solve(m + 0.5 * dt * c + 0.25 * dt * dt * k,
+                            e * tm[i] + te_force[i] * v_mesh - c @ vs - k @ qs)
         q, v = qs + 0.25 * dt * dt * a, vs + 0.5 * dt * a
         ref.append(a[[0, 1, 4, 5]])
     state = np.zeros((1, 3, 8))
     state[0, 0] = eta0
-    state[0, 2] = mf.g * tm[0] - mf.lam * eta0 - kg[0] * mf.u * (mf.u @ eta0)
+    state[0, 2] = mf.g * tm[0] + te_force[0] * mf.u - mf.lam * eta0 - kg[0] * mf.u * (mf.u @ eta0)
     out = np.empty((1, n, 4))
     newmark_batch(mf.lam[None], mf.c[None], mf.u[None], mf.g[None], np.array([mf.mesh_damping]),
-                  mf.bearing_rows[None], 0.25, 0.5, dt, kg[None, 1:].copy(), tm[None, 1:].copy(), state, out)
+                  mf.bearing_rows[None], 0.25, 0.5, dt, kg[None, 1:].copy(), tm[None, 1:].copy(),
+                  te_force[None, 1:].copy(), state, out)
     np.testing.assert_allclose(out[0], np.array(ref), rtol=1e-9, atol=1e-9 * np.abs(ref).max())
     np.testing.assert_allclose(mf.shapes @ state[0, 0], q, rtol=1e-9, atol=1e-9 * np.abs(q).max())

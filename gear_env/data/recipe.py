@@ -12,6 +12,16 @@ A recipe is a TOML file (``datasets/*.toml``)::
     [sampler.solver]
     method = "exact"
 
+    [sampler.rig.gear]       # optional: the machine from design data (gear_env.physics.geometry)
+    module_m = 0.002
+    pinion_teeth = 32
+    wheel_teeth = 80
+    face_width_m = 0.02
+    [sampler.rig.motor]      # a MotorNameplate; left out: the paper's motor
+    rated_power_W = 2200.0
+    [sampler.rig.structure]  # other Gearbox fields (masses, bearings, shafts, damping)
+    block1_mass_kg = 3.0
+
     [splits.train]
     size = 64
     [splits.test]
@@ -36,8 +46,9 @@ from typing import Any
 import numpy as np
 
 from gear_env.features import STFT, EnvelopeSpectrum, OrderSpectrum, Spectrum, SynchronousAverage, WignerVille
+from gear_env.physics.geometry import GearDesign, MotorNameplate, rig
 from gear_env.sampler import ScenarioSampler
-from gear_env.serialize import from_dict
+from gear_env.serialize import from_dict, to_dict
 
 __all__ = ["ANGLE_KINDS", "FEATURE_KINDS", "Recipe", "RecipeError", "Split", "load_recipe", "parse_recipe"]
 
@@ -135,7 +146,7 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
     if chunk_size < 1:
         raise RecipeError(f"{where}: chunk_size = {chunk_size} must be >= 1")
     store_signals = _typed(where, "store_signals", data.get("store_signals", False), bool)
-    base = _typed(where, "sampler", data.get("sampler", {}), dict)
+    base = _with_rig(where, "sampler", _typed(where, "sampler", data.get("sampler", {}), dict))
     splits = {}
     for split, spec in _typed(where, "splits", data["splits"], dict).items():
         spec = _typed(where, f"splits.{split}", spec, dict)
@@ -147,7 +158,8 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
         size = _typed(where, f"splits.{split}.size", spec["size"], int)
         if size < 1:
             raise RecipeError(f"{where}: splits.{split}.size = {size} must be >= 1")
-        overrides = _typed(where, f"splits.{split}.sampler", spec.get("sampler", {}), dict)
+        overrides = _with_rig(where, f"splits.{split}.sampler",
+                              _typed(where, f"splits.{split}.sampler", spec.get("sampler", {}), dict))
         key = f"splits.{split}.sampler" if overrides else "sampler"
         try:
             sampler = from_dict(ScenarioSampler, base | overrides, "ScenarioSampler")
@@ -185,6 +197,28 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
     return Recipe(name=name, description=description, seed=seed, chunk_size=chunk_size,
                   store_signals=store_signals, splits=splits, features=features, feature_params=params,
                   text=text, sha256=hashlib.sha256(text.encode()).hexdigest())
+
+
+def _with_rig(where: str, key: str, sampler: dict) -> dict:
+    """The sampler table with a ``rig`` table (design data) replaced by the ``transmission`` it describes."""
+    if "rig" not in sampler:
+        return sampler
+    if "transmission" in sampler:
+        raise RecipeError(f"{where}: {key} sets both rig and transmission; keep one")
+    spec = _typed(where, f"{key}.rig", sampler["rig"], dict)
+    for part in spec:
+        if part not in ("gear", "motor", "structure"):
+            raise RecipeError(f"{where}: unknown key '{key}.rig.{part}'; allowed: gear, motor, structure")
+    try:
+        gear = from_dict(GearDesign, _typed(where, f"{key}.rig.gear", spec.get("gear", {}), dict), "GearDesign")
+        motor = spec.get("motor")
+        motor = None if motor is None else from_dict(
+            MotorNameplate, _typed(where, f"{key}.rig.motor", motor, dict), "MotorNameplate")
+        structure = _typed(where, f"{key}.rig.structure", spec.get("structure", {}), dict)
+        transmission = rig(gear, motor, **structure)
+    except ValueError as err:
+        raise RecipeError(f"{where}: [{key}.rig] {err}") from None
+    return {k: v for k, v in sampler.items() if k != "rig"} | {"transmission": to_dict(transmission)}
 
 
 def _typed(where: str, key: str, value: Any, kind: type) -> Any:

@@ -42,6 +42,7 @@ from gear_env.physics.dynamics import (
     rigid_body_mode,
     torque_direction,
 )
+from gear_env.physics.errors import error_at
 from gear_env.physics.mesh import mesh_integral, mesh_segment
 from gear_env.physics.params import Gearbox, Motor
 
@@ -119,9 +120,9 @@ class CoupledForm:
             inertia_kg_m2=inertia,
         )
 
-    def static_deflection(self, mesh_stiffness_N_per_m: float, torque_Nm: float) -> np.ndarray:
-        """Static modal displacement under balanced torques (no rigid-body part)."""
-        force = (self.g_motor + self.g_load) * torque_Nm
+    def static_deflection(self, mesh_stiffness_N_per_m: float, torque_Nm: float, error_m: float = 0.0) -> np.ndarray:
+        """Static modal displacement under balanced torques (no rigid-body part) and a transmission error [m]."""
+        force = (self.g_motor + self.g_load) * torque_Nm + mesh_stiffness_N_per_m * error_m * self.u
         return modal_static_deflection(self.lam, self.u, mesh_stiffness_N_per_m, force)
 
 
@@ -141,7 +142,7 @@ def _motor_torque(speed_rpm, motor):
 
 @numba.njit(fastmath={"contract"})
 def _coupled_one(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, dt, motor, z1, offset,
-                 breaks, cum, values, count, period, load, state, out, aux):
+                 breaks, cum, values, count, period, te_tables, te_periods, load, state, out, aux):
     n = lam.size
     bdt2 = beta * dt * dt
     gdt = gamma * dt
@@ -158,6 +159,7 @@ def _coupled_one(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma,
     vs = np.empty(n)
     y0 = np.empty(n)
     phase = offset + to_phase * np.dot(angle_row, q)
+    te_last = error_at(te_tables, te_periods, phase)
     for step in range(load.size):
         for i in range(n):
             qs[i] = q[i] + dt * v[i] + c1 * a[i]
@@ -180,7 +182,10 @@ def _coupled_one(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma,
             sv += u[i] * vs[i]
             y0[i] = d[i] * (gm[i] * tm + gl[i] * load[step] - c[i] * vs[i] - lam[i] * qs[i])
             uy0 += u[i] * y0[i]
-        w = cm * sv + kg * sq
+        # The transmission error at the predicted phase, and its rate over the step.
+        te = error_at(te_tables, te_periods, predicted)
+        w = cm * sv + kg * sq - (kg * te + cm * (te - te_last) / dt)
+        te_last = te
         sigma = gdt * cm + bdt2 * kg
         t = w + sigma * (uy0 - w * udu) / (1.0 + sigma * udu)
         for i in range(n):
@@ -198,19 +203,20 @@ def _coupled_one(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma,
 
 @numba.njit(parallel=True)
 def coupled_batch(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, dt, motor, z1, offset,
-                  breaks, cum, values, counts, periods, load, state, out, aux):
+                  breaks, cum, values, counts, periods, te_tables, te_periods, load, state, out, aux):
     """Advance B coupled systems by ``load.shape[1]`` steps, in place.
 
     Args (leading axis B): modal data of ``CoupledForm`` (lam, c, u, g_motor,
     g_load: (B, n); rows (B, 4, n); speed_row, angle_row (B, n); cm (B,)),
     Newmark beta, gamma and step dt; motor (B, 5) from ``motor_array``; z1
     (B,) pinion teeth; offset (B,) mesh phase at zero pinion angle; the mesh
-    from ``mesh_arrays``; load (B, N) motor-referred load torque at the end of
-    each step [N m]; state (B, 3, n) modal displacement, velocity and
-    acceleration (updated); out (B, N, 4) bearing accelerations; aux (B, N, 4)
-    motor speed [rpm], mesh phase, Kg [N/m] and motor torque [N m] per step.
+    from ``mesh_arrays``; te_tables, te_periods from ``errors.error_tables``;
+    load (B, N) motor-referred load torque at the end of each step [N m];
+    state (B, 3, n) modal displacement, velocity and acceleration (updated);
+    out (B, N, 4) bearing accelerations; aux (B, N, 4) motor speed [rpm],
+    mesh phase, Kg [N/m] and motor torque [N m] per step.
     """
     for b in numba.prange(load.shape[0]):
         _coupled_one(lam[b], c[b], u[b], gm[b], gl[b], rows[b], speed_row[b], angle_row[b], cm[b], beta, gamma,
-                     dt, motor[b], z1[b], offset[b], breaks[b], cum[b], values[b], counts[b], periods[b], load[b],
-                     state[b], out[b], aux[b])
+                     dt, motor[b], z1[b], offset[b], breaks[b], cum[b], values[b], counts[b], periods[b],
+                     te_tables[b], te_periods[b], load[b], state[b], out[b], aux[b])

@@ -65,8 +65,8 @@ def _walk(h, turns, k, breaks, count, period):
 
 @numba.njit(fastmath={"contract"})
 def drive_block(speed, torque, factor, half_dt_rate, phase0, start, count, breaks, cum, values, nseg, period,
-                first_output, state, kg, tm, out_phase):
-    """Kg and torque for the steps ending at nodes start .. start + count - 1 (one scenario).
+                first_output, state, kg, tm, node_phase, out_phase):
+    """Kg, torque and absolute phase for the steps ending at nodes start .. start + count - 1 (one scenario).
 
     ``state`` carries (relative phase at start - 1, at start, segment turns, segment index, integral of
     Kg at the cell edge start - 1/2) from block to block; the absolute phase is relative + phase0.
@@ -83,6 +83,7 @@ def drive_block(speed, torque, factor, half_dt_rate, phase0, start, count, break
             out_phase[j_out] = p_cur + phase0
         j_out, r_out = _next(j_out, r_out, factor)
         tm[n] = _value(torque, k, r, factor)
+        node_phase[n] = p_cur + phase0
         k, r = _next(k, r, factor)
         v_next = _value(speed, k, r, factor)
         p_next = p_cur + half_dt_rate * (v + v_next)
@@ -97,11 +98,11 @@ def drive_block(speed, torque, factor, half_dt_rate, phase0, start, count, break
 
 @numba.njit(parallel=True)
 def drive_batch(speed, torque, factor, half_dt_rate, phase0, start, count, breaks, cum, values, nseg, period,
-                first_output, state, kg, tm, out_phase):
+                first_output, state, kg, tm, node_phase, out_phase):
     """``drive_block`` for B scenarios at once (leading axis B; parallel over scenarios)."""
     for b in numba.prange(speed.shape[0]):
         drive_block(speed[b], torque[b], factor, half_dt_rate[b], phase0[b], start, count, breaks[b], cum[b],
-                    values[b], nseg[b], period[b], first_output, state[b], kg[b], tm[b], out_phase[b])
+                    values[b], nseg[b], period[b], first_output, state[b], kg[b], tm[b], node_phase[b], out_phase[b])
 
 
 @numba.njit(fastmath={"contract"})

@@ -201,14 +201,17 @@ class ModalForm:
             bearing_rows=np.ascontiguousarray(shapes[list(BEARING_DOFS)]),
         )
 
-    def static_deflection(self, mesh_stiffness_N_per_m: float, motor_torque_Nm: float) -> np.ndarray:
-        """Modal displacement of static equilibrium (the rigid-body part is zero).
+    def static_deflection(self, mesh_stiffness_N_per_m: float, motor_torque_Nm: float,
+                          error_m: float = 0.0) -> np.ndarray:
+        """Modal displacement of static equilibrium (the rigid-body part is zero), under the transmission
+        error ``error_m`` [m] (``errors``: the force Kg e along the mesh).
 
         K is singular (the train can rotate freely); the least-squares
         minimum-norm solution has no rigid-body component because the modal
         coordinates are mass-orthonormal and T is orthogonal to that mode.
         """
-        return modal_static_deflection(self.lam, self.u, mesh_stiffness_N_per_m, self.g * motor_torque_Nm)
+        force = self.g * motor_torque_Nm + mesh_stiffness_N_per_m * error_m * self.u
+        return modal_static_deflection(self.lam, self.u, mesh_stiffness_N_per_m, force)
 
 
 def modal_static_deflection(lam: np.ndarray, u: np.ndarray, mesh_stiffness_N_per_m: float,

@@ -4,10 +4,13 @@ Between two stiffness switches the modal system is linear time-invariant,
 x' = A_k x + b T_M(t) with x = [eta, eta'] and T_M linear between nodes.
 In the eigenbasis of A_k each component evolves as
 
-    z(t + h) = exp(l h) z + b_k h [f_a phi1(l h) + (f_b - f_a) phi2(l h)],
+    z(t + h) = exp(l h) z + b_k h [f_a phi1(l h) + (f_b - f_a) phi2(l h)]
+                          + u_k h [w_a phi1(l h) + (w_b - w_a) phi2(l h)],
 
 phi1(x) = (e^x - 1)/x and phi2(x) = (e^x - 1 - x)/x^2, exact for a linear
-torque. At each switch (a phase breakpoint of ``MeshStiffness``, located by
+torque f. The second line is the transmission error's force along the mesh
+(``errors``): w = Kg_k e + c_m e' with e linear between nodes, so w is
+linear too and the step stays exact. At each switch (a phase breakpoint of ``MeshStiffness``, located by
 the linear phase between nodes) the state moves to the next level's
 eigenbasis through a precomputed transition matrix. A step with no switch in
 it, the common case, uses factors precomputed for the regular step. The step
@@ -60,7 +63,7 @@ def rotation_free_basis(modal: ModalForm) -> np.ndarray:
 def _level(gearbox: Gearbox, kg: float) -> tuple[np.ndarray, ...]:
     """Eigen-decomposition of the state matrix at Kg = ``kg`` (cached: healthy levels recur every episode).
 
-    Returns (basis, lam, vecs, inv, forcing, pairs): the eigenvalues are
+    Returns (basis, lam, vecs, inv, forcing, te_forcing, pairs): the eigenvalues are
     ordered as the ``pairs`` with positive imaginary part, then the real
     ones, then the conjugates of the first, in the same order. A real state
     has conjugate components on conjugate eigenvalues, so only the first
@@ -83,7 +86,7 @@ def _level(gearbox: Gearbox, kg: float) -> tuple[np.ndarray, ...]:
         raise np.linalg.LinAlgError(f"the eigenvalues at Kg = {kg} N/m do not come in conjugate pairs")
     lam, vecs = lam[order], vecs[:, order]
     inv = np.linalg.inv(vecs)
-    result = (basis, lam, vecs, inv, inv[:, n:] @ (basis.T @ modal.g), up.size)
+    result = (basis, lam, vecs, inv, inv[:, n:] @ (basis.T @ modal.g), inv[:, n:] @ u, up.size)
     for x in result[:-1]:
         x.flags.writeable = False
     return result
@@ -108,6 +111,9 @@ class ExactSystems:
         b_count, n_lev, _ = shape
         self.lam = np.zeros(shape, complex)
         self.forcing = np.zeros(shape, complex)
+        self.te_forcing = np.zeros(shape, complex)
+        self.kg_level = np.zeros(shape[:2])
+        self.mesh_damping = np.array([ModalForm.from_gearbox(gb).mesh_damping for gb in gearboxes])
         self.pairs = np.zeros(shape[:2], np.int64)
         self.kept = np.zeros(shape[:2], np.int64)
         self.trans = np.zeros((b_count, n_lev, n_lev, m, m), complex)
@@ -116,8 +122,9 @@ class ExactSystems:
         self.seg_level = np.zeros((b_count, max(mesh.values.size for mesh in meshes)), np.int64)
         self._levels = []
         for b, (lv, (_, seg_level)) in enumerate(zip(levels, per, strict=True)):
-            for j, (basis, lam, vecs, inv, forcing, pairs) in enumerate(lv):
+            for j, (basis, lam, vecs, inv, forcing, te_forcing, pairs) in enumerate(lv):
                 self.lam[b, j], self.forcing[b, j], self.pairs[b, j], self.kept[b, j] = lam, forcing, pairs, m - pairs
+                self.te_forcing[b, j], self.kg_level[b, j] = te_forcing, per[b][0][j]
                 o = rows[b] @ basis @ vecs[m // 2:]
                 o[:, :pairs] *= 2.0
                 o[:, m - pairs:] = 0.0  # the conjugates: counted by the doubled pairs, never propagated
@@ -128,9 +135,9 @@ class ExactSystems:
             self._levels.append(lv)
         self.mesh = mesh_arrays(meshes)
         self.h = float(h)
-        # exp(l h), h phi1(l h) b, h phi2(l h) b as (real, imaginary) rows.
-        self.regular = np.empty((b_count, n_lev, 6, m))
-        _regular_factors(self.lam, self.forcing, self.h, self.regular)
+        # exp(l h), h phi1(l h) b, h phi2(l h) b, h phi1(l h) u, h phi2(l h) u as (real, imaginary) rows.
+        self.regular = np.empty((b_count, n_lev, 10, m))
+        _regular_factors(self.lam, self.forcing, self.te_forcing, self.h, self.regular)
 
     def start(self, eta0: np.ndarray, phase0: np.ndarray) -> tuple[np.ndarray, ...]:
         """Kernel state at rest at modal displacements eta0 (B, 8) and phases phase0 (B,).
@@ -145,26 +152,27 @@ class ExactSystems:
         for b, lv in enumerate(self._levels):
             turns, _, seg = mesh_segment(float(phase0[b]), breaks[b], int(nseg[b]), float(period[b]))
             cursor[b] = turns, seg
-            basis, _, _, inv, _, _ = lv[self.seg_level[b, seg]]
+            basis, _, _, inv, _, _, _ = lv[self.seg_level[b, seg]]
             zb = inv @ np.concatenate([basis.T @ eta0[b], np.zeros(basis.shape[1])])
             z[0, b], z[1, b] = zb.real, zb.imag
         return z, cursor, np.zeros((len(self._levels), self.out_rows.shape[3]))
 
-    def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray,
+    def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray, error: np.ndarray,
                   state: tuple[np.ndarray, ...]) -> np.ndarray:
         """Advance ``state`` over the nodes; the changes of the outputs (B, N - 1, r) from node to node.
 
         Args:
             steps: (N - 1,) node spacings [s]; a step equal to ``h`` uses the precomputed factors.
-            phase, torque: (B, N) mesh phase [cycles] and motor torque [N m] at the nodes, linear in between;
-                node 0 is where the state is.
+            phase, torque, error: (B, N) mesh phase [cycles], motor torque [N m] and transmission error [m]
+                at the nodes, linear in between; node 0 is where the state is.
             state: from ``start`` or the previous call; updated.
         """
         out = np.empty((phase.shape[0], steps.size, self.out_rows.shape[3]))
         breaks, _, _, nseg, period = self.mesh
         kernel = _batch_kernel(int(self.kept.max()))
-        kernel(steps, phase, torque, self.h, breaks, nseg, period, self.seg_level, self.lam, self.forcing, self.regular,
-               self.pairs, self.kept, self.trans, self.out_rows, *state, out)
+        kernel(steps, phase, torque, error, self.h, breaks, nseg, period, self.seg_level, self.lam, self.forcing,
+               self.te_forcing, self.kg_level, self.mesh_damping, self.regular, self.pairs, self.kept, self.trans,
+               self.out_rows, *state, out)
         return out
 
 
@@ -180,23 +188,26 @@ def _phi012(x):
 
 
 @numba.njit
-def _regular_factors(lam, forcing, h, out):
+def _regular_factors(lam, forcing, te_forcing, h, out):
     for b in range(lam.shape[0]):
         for j in range(lam.shape[1]):
             for k in range(lam.shape[2]):
                 e0, e1, e2 = _phi012(lam[b, j, k] * h)
-                p1 = forcing[b, j, k] * h * e1
-                p2 = forcing[b, j, k] * h * e2
                 out[b, j, 0, k], out[b, j, 1, k] = e0.real, e0.imag
-                out[b, j, 2, k], out[b, j, 3, k] = p1.real, p1.imag
-                out[b, j, 4, k], out[b, j, 5, k] = p2.real, p2.imag
+                for row, x in enumerate((forcing[b, j, k] * h * e1, forcing[b, j, k] * h * e2,
+                                         te_forcing[b, j, k] * h * e1, te_forcing[b, j, k] * h * e2)):
+                    out[b, j, 2 + 2 * row, k], out[b, j, 3 + 2 * row, k] = x.real, x.imag
 
 
 @numba.njit(fastmath={"contract"})
-def _generic_step(p0, p1, hstep, f0, df, turn, seg, lev, breaks, nseg, period, seg_level, lam, forcing, pairs, kept,
-                  trans, zr, zi, full):
-    """One step split at the stiffness switches in it (or of irregular length); returns (turn, seg, lev)."""
+def _generic_step(p0, p1, hstep, f0, df, t0, dt0, turn, seg, lev, breaks, nseg, period, seg_level, lam, forcing,
+                  te_forcing, kg_level, cm, pairs, kept, trans, zr, zi, full):
+    """One step split at the stiffness switches in it (or of irregular length); returns (turn, seg, lev).
+
+    Torque f0 + df x and transmission error t0 + dt0 x are linear in the step's fraction x.
+    """
     m = zr.size
+    damp = cm * dt0 / hstep  # c_m e', constant over the step
     s = 0.0
     while True:
         nxt = turn * period + breaks[seg + 1]
@@ -204,9 +215,12 @@ def _generic_step(p0, p1, hstep, f0, df, turn, seg, lev, breaks, nseg, period, s
         hs = (end - s) * hstep
         fa = f0 + df * s
         fb = f0 + df * end
+        wa = kg_level[lev] * (t0 + dt0 * s) + damp
+        wb = kg_level[lev] * (t0 + dt0 * end) + damp
         for k in range(kept[lev]):
             e0, e1, e2 = _phi012(lam[lev, k] * hs)
-            z = e0 * complex(zr[k], zi[k]) + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2)
+            z = (e0 * complex(zr[k], zi[k]) + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2)
+                 + te_forcing[lev, k] * hs * (wa * e1 + (wb - wa) * e2))
             zr[k], zi[k] = z.real, z.imag
         if end >= 1.0:
             return turn, seg, lev
@@ -235,7 +249,7 @@ def _kernel_source(kept: int) -> str:
     """Source of the one-scenario kernel with the first ``kept`` eigen-coordinates unrolled into scalars.
 
     A regular step without a switch (nearly every step) updates the
-    coordinates in registers: z <- exp(l h) z + h phi1 b f0 + h phi2 b (f1 - f0).
+    coordinates in registers: z <- exp(l h) z + h phi1 b f0 + h phi2 b (f1 - f0) + h phi1 u w0 + h phi2 u (w1 - w0).
     Steps with a switch go through ``_generic_step`` on arrays. Unrolled, a
     step without a switch measured 1.6x faster than the loop, which
     round-trips z through memory (1.3x on average over a healthy mesh's steps).
@@ -243,8 +257,9 @@ def _kernel_source(kept: int) -> str:
     ks = range(kept)
 
     def load_factors(indent: str) -> list[str]:
-        return [indent + f"e{k}, s{k}, a{k}, b{k}, c{k}, d{k} = f[0, {k}], f[1, {k}], f[2, {k}], f[3, {k}], "
-                f"f[4, {k}], f[5, {k}]" for k in ks] + [indent + "o = out_rows[lev]"]
+        return [indent + f"e{k}, s{k}, a{k}, b{k}, c{k}, d{k}, g{k}, j{k}, m{k}, n{k} = f[0, {k}], f[1, {k}], "
+                f"f[2, {k}], f[3, {k}], f[4, {k}], f[5, {k}], f[6, {k}], f[7, {k}], f[8, {k}], f[9, {k}]"
+                for k in ks] + [indent + "o = out_rows[lev]", indent + "kgl = kg_level[lev]"]
 
     def load_state(indent: str) -> list[str]:
         return [indent + f"zr{k}, zi{k} = zr[{k}], zi[{k}]" for k in ks]
@@ -253,9 +268,10 @@ def _kernel_source(kept: int) -> str:
         return [indent + f"zr[{k}], zi[{k}] = zr{k}, zi{k}" for k in ks]
 
     lines = [
-        "def propagate(steps, phase, tm, h, breaks, nseg, period, seg_level, lam, forcing, regular, pairs, kept,",
-        "              trans, out_rows, zr, zi, cursor, last, out):",
+        "def propagate(steps, phase, tm, te, h, breaks, nseg, period, seg_level, lam, forcing, te_forcing, kg_level,",
+        "              cm, regular, pairs, kept, trans, out_rows, zr, zi, cursor, last, out):",
         "    full = np.empty(zr.size, np.complex128)",
+        "    cmh = cm / h",
         "    turn = cursor[0]",
         "    seg = int(cursor[1])",
         "    lev = seg_level[seg]",
@@ -265,14 +281,18 @@ def _kernel_source(kept: int) -> str:
         "    for i in range(steps.size):",
         "        f0 = tm[i]",
         "        df = tm[i + 1] - f0",
+        "        ea = te[i]",
+        "        de = te[i + 1] - ea",
         "        if turn * period + breaks[seg + 1] >= phase[i + 1] and steps[i] == h:",
-        *[f"            zr{k}, zi{k} = (e{k} * zr{k} - s{k} * zi{k} + a{k} * f0 + c{k} * df, "
-          f"e{k} * zi{k} + s{k} * zr{k} + b{k} * f0 + d{k} * df)" for k in ks],
+        "            wa = kgl * ea + cmh * de",
+        "            dw = kgl * de",
+        *[f"            zr{k}, zi{k} = (e{k} * zr{k} - s{k} * zi{k} + a{k} * f0 + c{k} * df + g{k} * wa + m{k} * dw, "
+          f"e{k} * zi{k} + s{k} * zr{k} + b{k} * f0 + d{k} * df + j{k} * wa + n{k} * dw)" for k in ks],
         "        else:",
         *store_state("            "),
-        "            turn, seg, new = _generic_step(phase[i], phase[i + 1], steps[i], f0, df, turn, seg, lev, breaks,",
-        "                                           nseg, period, seg_level, lam, forcing, pairs, kept, trans, zr, zi,",
-        "                                           full)",
+        "            turn, seg, new = _generic_step(phase[i], phase[i + 1], steps[i], f0, df, ea, de, turn, seg, lev,",
+        "                                           breaks, nseg, period, seg_level, lam, forcing, te_forcing,",
+        "                                           kg_level, cm, pairs, kept, trans, zr, zi, full)",
         *load_state("            "),
         "            if new != lev:",
         "                lev = new",
@@ -298,12 +318,13 @@ def _batch_kernel(kept: int):
     one = numba.njit(fastmath={"contract"})(namespace["propagate"])
 
     @numba.njit(parallel=True)
-    def batch(steps, phase, tm, h, breaks, nseg, period, seg_level, lam, forcing, regular, pairs, kept, trans,
-              out_rows, z, cursor, last, out):
+    def batch(steps, phase, tm, te, h, breaks, nseg, period, seg_level, lam, forcing, te_forcing, kg_level, cm,
+              regular, pairs, kept, trans, out_rows, z, cursor, last, out):
         # Parallel over scenarios; each runs serially on one thread, so results do not depend on the thread count.
         for b in numba.prange(phase.shape[0]):
-            one(steps, phase[b], tm[b], h, breaks[b], nseg[b], period[b], seg_level[b], lam[b], forcing[b],
-                regular[b], pairs[b], kept[b], trans[b], out_rows[b], z[0, b], z[1, b], cursor[b], last[b], out[b])
+            one(steps, phase[b], tm[b], te[b], h, breaks[b], nseg[b], period[b], seg_level[b], lam[b], forcing[b],
+                te_forcing[b], kg_level[b], cm[b], regular[b], pairs[b], kept[b], trans[b], out_rows[b], z[0, b],
+                z[1, b], cursor[b], last[b], out[b])
 
     return batch
 
@@ -315,20 +336,24 @@ def exact_velocities(
     phase: np.ndarray,
     motor_torque: np.ndarray,
     eta0: np.ndarray,
+    error: np.ndarray | None = None,
 ) -> np.ndarray:
     """Bearing velocities (x1, y1, x2, y2) [m/s] at the nodes ``t``, for one scenario.
 
     Args:
         gearbox: the gear stage.
         mesh: Kg as a function of the phase.
-        t: increasing node times [s]; the phase and the torque are linear between them.
+        t: increasing node times [s]; the phase, the torque and the error are linear between them.
         phase: mesh phase at the nodes [cycles], increasing.
         motor_torque: T_M at the nodes [N m].
         eta0: modal displacement at t[0], with no free rotation (the velocity starts at zero).
+        error: transmission error e at the nodes [m] (``errors``); None for none.
     """
     steps = np.diff(np.asarray(t, float))
     rows = ModalForm.from_gearbox(gearbox).bearing_rows
     systems = ExactSystems([gearbox], [mesh], rows[None], float(np.median(steps)))
     state = systems.start(np.asarray(eta0, float)[None], np.asarray(phase[:1], float))
-    jumps = systems.propagate(steps, np.asarray(phase, float)[None], np.asarray(motor_torque, float)[None], state)
+    error = np.zeros(len(t)) if error is None else np.asarray(error, float)
+    jumps = systems.propagate(steps, np.asarray(phase, float)[None], np.asarray(motor_torque, float)[None],
+                              error[None], state)
     return np.concatenate([np.zeros((1, 4)), np.cumsum(jumps[0], axis=0)])

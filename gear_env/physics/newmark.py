@@ -74,12 +74,13 @@ def _kernel_source(n: int, n_out: int) -> str:
     Unrolling lets the compiler keep the step in registers and overlap the
     three inner products; it ran 1.5-2x faster than the loop form here.
     Per step, with y0 = d (g f - c v* - lam q*), d = 1/(1 + gamma dt c + beta dt^2 lam):
-    w = c_m u.v* + Kg u.q*, sigma = gamma dt c_m + beta dt^2 Kg,
+    w = c_m u.v* + Kg u.q* - w_e (w_e = Kg e + c_m e', the transmission error's mesh force),
+    sigma = gamma dt c_m + beta dt^2 Kg,
     t = w + sigma (u.y0 - w u.d.u) / (1 + sigma u.d.u), a = y0 - d u t.
     """
     modes = range(n)
     lines = [
-        "def newmark_one(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, state, out):",
+        "def newmark_one(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, state, out):",
         "    c1 = (0.5 - beta) * dt * dt",
         "    c2 = (1.0 - gamma) * dt",
         "    bdt2 = beta * dt * dt",
@@ -107,7 +108,7 @@ def _kernel_source(n: int, n_out: int) -> str:
         "        sq = " + _tree_sum([f"u[{i}] * qs{i}" for i in modes]),
         "        sv = " + _tree_sum([f"u[{i}] * vs{i}" for i in modes]),
         "        uy0 = " + _tree_sum([f"(ucd[{i}] * vs{i} + uld[{i}] * qs{i})" for i in modes]),
-        "        w = cm * sv + k * sq",
+        "        w = cm * sv + k * sq - te_force[step]",
         "        sigma = gdt * cm + bdt2 * k",
         "        t = w + sigma * (f * udg - uy0 - w * udu) / (1.0 + sigma * udu)",
     ]
@@ -133,7 +134,7 @@ _newmark_one = _compile_kernel()
 
 
 @numba.njit(parallel=True)
-def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, state, out):
+def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, state, out):
     """Advance B systems by ``kg.shape[1]`` Newmark steps, in place.
 
     Args (leading axis B is the batch):
@@ -143,6 +144,8 @@ def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, state, out):
         beta, gamma: Newmark parameters; dt: step [s].
         kg: (B, N) mesh stiffness at the end of each step [N/m].
         tm: (B, N) motor torque at the end of each step [N m].
+        te_force: (B, N) Kg e + c_m e' at the end of each step [N]: the transmission error's force along
+            the mesh (``errors``).
         state: (B, 3, n) modal displacement, velocity, acceleration; updated.
         out: (B, N, 4) written with the output accelerations after each step.
 
@@ -150,7 +153,8 @@ def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, state, out):
     not depend on the number of threads.
     """
     for b in numba.prange(kg.shape[0]):
-        _newmark_one(lam[b], c[b], u[b], g[b], cm[b], rows[b], beta, gamma, dt, kg[b], tm[b], state[b], out[b])
+        _newmark_one(lam[b], c[b], u[b], g[b], cm[b], rows[b], beta, gamma, dt, kg[b], tm[b], te_force[b], state[b],
+                     out[b])
 
 
 def steps_per_output(

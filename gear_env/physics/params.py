@@ -163,6 +163,16 @@ class Gearbox:
         for f in fields(self):
             if f.name not in skip:
                 check_range("Gearbox", f.name, getattr(self, f.name), 0.0, low_open=True)
+        # The torque vector of Eq. (5) uses Z2/Z1, the rigid-body mode rb1/rb2: they must be one ratio,
+        # or the torques drive the free rotation of the train.
+        radii = self.wheel_base_radius_m / self.pinion_base_radius_m
+        if abs(radii / self.ratio - 1.0) > 1e-6:
+            raise ValueError(
+                f"Gearbox.wheel_base_radius_m / pinion_base_radius_m = {self.wheel_base_radius_m!r} / "
+                f"{self.pinion_base_radius_m!r} = {radii:.6g} disagrees with wheel_teeth / pinion_teeth = "
+                f"{self.wheel_teeth}/{self.pinion_teeth} = {self.ratio:.6g}: meshing gears have base radii in the "
+                "ratio of their teeth (set both radii, or build the stage with GearDesign)"
+            )
 
     @property
     def ratio(self) -> float:
