@@ -28,10 +28,16 @@ One draw (``ScenarioSampler.sample(rng)``), in this order, all from the given
 6. Sensor: ``channels`` at ``sample_rate_Hz``; SNR U(snr_dB_range) dB, or clean
    if ``snr_dB_range`` is None.
 7. Seed of the scenario (its random load path and noise): integers(2**63).
+8. Realism: the enabled nuisances of ``realism`` (``gear_env.realism``): the
+   gear stage drawn around ``transmission``, the manufacturing errors and the
+   sensor path, from a stream of the scenario's own seed (``Realism.stream``),
+   not from ``rng``: the realistic and the clean samplers ("paper",
+   ``realism.nuisances = ()``) draw the same loads, faults and seeds.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Literal, get_args
@@ -53,6 +59,7 @@ from gear_env.physics.loads import (
 )
 from gear_env.physics.motor import LoadSide, motor_torque_from_load
 from gear_env.physics.params import Transmission, check_range
+from gear_env.realism import Realism
 from gear_env.scenario import CHANNELS, Channel, MotorModel, Scenario, Sensor, SolverSettings
 from gear_env.serialize import Serializable
 
@@ -91,6 +98,8 @@ class ScenarioSampler(Serializable):
         channels, sample_rate_Hz: the sensor (see ``Sensor``).
         snr_dB_range: (low, high) SNR [dB], or None for clean signals.
         load_side, motor_model, solver: as in ``Scenario``, fixed.
+        realism: the nuisances drawn per scenario and their ranges (``Realism``); the default draws all of
+            them (the realistic task), ``Realism(nuisances=())`` none (the clean task of the paper).
     """
 
     transmission: Transmission = Transmission()
@@ -114,6 +123,7 @@ class ScenarioSampler(Serializable):
     load_side: LoadSide = "motor"
     motor_model: MotorModel = "quasi-static"
     solver: SolverSettings = SolverSettings()
+    realism: Realism = Realism()
 
     def __post_init__(self) -> None:
         name = "ScenarioSampler"
@@ -141,6 +151,8 @@ class ScenarioSampler(Serializable):
         _check_pair(name, "wear_severity_range", self.wear_severity_range, 0.0, 1.0, low_open=True)
         if self.snr_dB_range is not None:
             _check_pair(name, "snr_dB_range", self.snr_dB_range, -60.0, 200.0)
+        if not isinstance(self.realism, Realism):
+            raise ValueError(f"{name}.realism = {self.realism!r} must be a Realism")
         if not isinstance(self.fixed_loads, tuple) or not all(isinstance(x, LoadProfile) for x in self.fixed_loads):
             raise ValueError(f"{name}.fixed_loads = {self.fixed_loads!r} must be a tuple of load profiles")
         for load in self.fixed_loads:  # the Scenario checks it against the motor
@@ -153,10 +165,18 @@ class ScenarioSampler(Serializable):
                 f"{self.excluded_frequency_ranges_Hz!r} leaves no frequency for the load families {timed}"
             )
         # Validates the fixed parts once (sensor, durations, solver, motor model).
-        Scenario(transmission=self.transmission, load=ConstantLoad(self.mean_torque_Nm[0] * self.torque_unit_Nm),
-                 sensor=self._sensor(None),
-                 duration_s=self.duration_s, load_side=self.load_side, motor_model=self.motor_model,
-                 solver=self.solver)
+        lightest = ConstantLoad(self.mean_torque_Nm[0] * self.torque_unit_Nm)
+        fixed = Scenario(transmission=self.transmission, load=lightest,
+                         sensor=self._sensor(None), duration_s=self.duration_s, load_side=self.load_side,
+                         motor_model=self.motor_model, solver=self.solver)
+        # The warm-up must hold the slowest sensor-path resonance the realism can draw.
+        try:
+            dataclasses.replace(fixed, sensor=dataclasses.replace(
+                fixed.sensor, path=self.realism.slowest_path(self.sample_rate_Hz)))
+        except ValueError as err:
+            raise ValueError(f"{name}.solver.warmup_s = {self.solver.warmup_s!r} is too short for the realism's "
+                             f"slowest transfer resonance (realism.resonance_low_Hz, resonance_damping): {err}"
+                             ) from None
 
     @property
     def torque_unit_Nm(self) -> float:
@@ -184,13 +204,16 @@ class ScenarioSampler(Serializable):
             load = self._load(self.load_families[rng.integers(len(self.load_families))], rng)
         fault = self._fault(rng) if rng.random() < self.fault_probability else None
         snr = None if self.snr_dB_range is None else float(rng.uniform(*self.snr_dB_range))
+        seed = int(rng.integers(2**63))
+        transmission, errors, path = self.realism.draw(Realism.stream(seed), self.transmission, self.sample_rate_Hz)
         return Scenario(
-            transmission=self.transmission,
+            transmission=transmission,
             load=load,
             fault=fault,
-            sensor=self._sensor(snr),
+            errors=errors,
+            sensor=dataclasses.replace(self._sensor(snr), path=path),
             duration_s=self.duration_s,
-            seed=int(rng.integers(2**63)),
+            seed=seed,
             load_side=self.load_side,
             motor_model=self.motor_model,
             solver=self.solver,

@@ -17,7 +17,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from gear_env.physics.decimate import FINAL_FACTOR
+from gear_env.physics.decimate import FINAL_FACTOR, Decimator
 from gear_env.physics.dynamics import modal_analysis
 from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.faults import Fault, ToothBreakage, ToothCrack, ToothSpall, Wear
@@ -25,6 +25,7 @@ from gear_env.physics.loads import LoadProfile, SawtoothLoad
 from gear_env.physics.motor import LoadSide, MotorStallError, motor_torque_from_load
 from gear_env.physics.newmark import check_newmark_parameters, steps_per_output
 from gear_env.physics.params import Gearbox, Transmission, check_range
+from gear_env.physics.sensor_path import SensorPath
 from gear_env.serialize import Serializable
 
 __all__ = ["CHANNELS", "Channel", "MotorModel", "Scenario", "Sensor", "SolverSettings"]
@@ -95,6 +96,9 @@ class Sensor(Serializable):
         snr_dB: additive white Gaussian noise, per channel, at this
             signal-to-noise ratio 10 log10(mean(x^2) / sigma^2) [dB]; ``None``
             records the clean signal.
+        path: what lies between the bearing block and the recorded signal
+            (orientation, transfer resonances, gain, pink noise, mains,
+            spikes; see ``SensorPath``); the default is the ideal sensor.
 
     A once-per-revolution tachometer on the pinion shaft is always recorded
     (``Response.tacho_times_s``).
@@ -103,6 +107,7 @@ class Sensor(Serializable):
     channels: tuple[Channel, ...] = CHANNELS
     sample_rate_Hz: float = 20000.0
     snr_dB: float | None = None
+    path: SensorPath = SensorPath()
 
     def __post_init__(self) -> None:
         if not isinstance(self.channels, tuple) or not self.channels:
@@ -115,6 +120,9 @@ class Sensor(Serializable):
         check_range("Sensor", "sample_rate_Hz", self.sample_rate_Hz, 0.0, low_open=True)
         if self.snr_dB is not None:
             check_range("Sensor", "snr_dB", self.snr_dB, -60.0, 200.0)
+        if not isinstance(self.path, SensorPath):
+            raise ValueError(f"Sensor.path = {self.path!r} must be a SensorPath")
+        self.path.check(self.sample_rate_Hz)
 
 
 @dataclass(frozen=True)
@@ -169,6 +177,16 @@ class Scenario(Serializable):
                 f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "
                 f"sensor.sample_rate_Hz = {self.sensor.sample_rate_Hz!r}"
             )
+        if self.sensor.path.resonances:
+            fs, factor = self.sensor.sample_rate_Hz, self.steps_per_sample
+            needed = (Decimator(factor, fs, 10**9, 2).span + self.sensor.path.lead_samples(fs) * factor) / (fs * factor)
+            if self.solver.warmup_s < needed:
+                slow = max(self.sensor.path.resonances, key=lambda r: r.decay_s)
+                raise ValueError(
+                    f"Scenario.solver.warmup_s = {self.solver.warmup_s!r} is shorter than the sensor path needs, "
+                    f"{needed:.4g} s: 9 decay times of its slowest resonance ({slow.frequency_Hz:g} Hz, damping "
+                    f"{slow.damping_ratio:g}) and the output filter's span; raise warmup_s"
+                )
         if self.fault is not None:
             self.fault.check(self.transmission.gearbox)
         if self.errors is not None:
@@ -192,10 +210,10 @@ class Scenario(Serializable):
         """Internal integration steps per output sample (a multiple of 4, from the accuracy criterion)."""
         return _steps_per_sample(self.transmission.gearbox, self.sensor.sample_rate_Hz, self.solver)
 
-    def generators(self) -> tuple[np.random.Generator, np.random.Generator]:
-        """Independent (load, noise) Generators from ``seed``: adding noise never changes the load path."""
-        load, noise = np.random.SeedSequence(self.seed).spawn(2)
-        return np.random.default_rng(load), np.random.default_rng(noise)
+    def generators(self) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
+        """Independent (load, noise, sensor path) Generators from ``seed``: adding noise or a sensor path never
+        changes the load path, and a sensor path never changes the white noise."""
+        return tuple(np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(3))
 
     @property
     def labels(self) -> dict[str, Any]:
@@ -203,10 +221,16 @@ class Scenario(Serializable):
 
         ``faulty`` is False for a healthy gearbox and for a fault of severity 0
         (which changes nothing). ``fault_wheel``/``fault_tooth`` are ``"all"``/-1
-        for wear and ``"none"``/-1 when healthy.
+        for wear and ``"none"``/-1 when healthy. The nuisances: the gear stage's
+        mean mesh stiffness and highest eigenfrequency (the mesh mode of the mean
+        system), the manufacturing errors' size (largest run-out, RMS pitch error,
+        first profile harmonic; 0 without errors) and the sensor path's parts
+        (NaN where a part is off).
         """
         f = self.fault
         local = isinstance(f, ToothCrack | ToothSpall | ToothBreakage)
+        e, path, gb = self.errors, self.sensor.path, self.transmission.gearbox
+        pitch = (e.pinion_pitch_errors_m + e.wheel_pitch_errors_m) if e is not None else ()
         return {
             "faulty": f is not None and f.severity > 0,
             "fault_type": "healthy" if f is None else f.kind,
@@ -216,6 +240,17 @@ class Scenario(Serializable):
             "load_family": self.load.kind,
             "load_frequency_Hz": self.load.characteristic_frequency_Hz,
             "load_peak_Nm": float(self.load.peak_Nm),
+            "mean_mesh_stiffness_N_per_m": gb.mean_mesh_stiffness_N_per_m,
+            "mesh_mode_Hz": _mesh_mode_Hz(gb),
+            "runout_m": 0.0 if e is None else max(e.pinion_runout_m, e.wheel_runout_m),
+            "pitch_error_m": float(np.sqrt(np.mean(np.square(pitch)))) if pitch else 0.0,
+            "profile_error_m": e.profile_errors_m[0] if e is not None and e.profile_errors_m else 0.0,
+            "sensor_gain": path.gain,
+            "sensor_orientation_deg": path.orientation_deg,
+            "path_resonances": len(path.resonances),
+            "pink_snr_dB": math.nan if path.pink_snr_dB is None else path.pink_snr_dB,
+            "mains_Hz": math.nan if path.mains_Hz is None else path.mains_Hz,
+            "spike_rate_Hz": path.spike_rate_Hz,
         }
 
     def to_json(self, indent: int | None = 2) -> str:
@@ -230,6 +265,11 @@ class Scenario(Serializable):
         except json.JSONDecodeError as err:
             raise ValueError(f"scenario JSON is malformed: {err}") from None
         return cls.from_dict(data)
+
+
+@functools.lru_cache(maxsize=256)
+def _mesh_mode_Hz(gb: Gearbox) -> float:
+    return float(modal_analysis(gb).frequencies_Hz.max())
 
 
 @functools.lru_cache(maxsize=64)

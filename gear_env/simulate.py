@@ -30,6 +30,7 @@ from gear_env.physics.exact import ExactSystems
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.physics.newmark import newmark_batch
+from gear_env.physics.sensor_path import SensorPath
 from gear_env.scenario import CHANNELS, Scenario
 
 __all__ = ["Response", "simulate", "simulate_batch"]
@@ -90,19 +91,26 @@ class Response:
 class _Timeline:
     """Internal grid shared by a batch: index i is at t = (i - first_output) dt."""
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenarios: Sequence[Scenario]):
+        scenario = scenarios[0]
         self.fs = scenario.sensor.sample_rate_Hz
         self.factor = scenario.steps_per_sample
         self.rate = self.fs * self.factor
         self.dt = 1.0 / self.rate
         self.count = scenario.num_samples
+        # Output samples before t = 0 that each sensor path's resonances filter from rest: inside the warm-up
+        # (``Scenario`` checks it), which alone sets the grid, so a batch gives each scenario's own bits.
+        self.leads = [s.sensor.path.lead_samples(self.fs) for s in scenarios]
+        self.lead = max(self.leads)
         span = Decimator(self.factor, self.fs, 10**9, self.count).span
         warm = max(math.ceil(scenario.solver.warmup_s * self.rate), span)
         self.first_output = self.factor * math.ceil(warm / self.factor)
+        assert self.first_output - self.lead * self.factor >= span, "Scenario checks the warm-up's length"
         self.size = self.first_output + (self.count - 1) * self.factor + span + 1
 
     def decimator(self) -> Decimator:
-        return Decimator(self.factor, self.fs, self.first_output, self.count)
+        """The accelerations' decimator: from ``lead`` samples before t = 0."""
+        return Decimator(self.factor, self.fs, self.first_output - self.lead * self.factor, self.count + self.lead)
 
 
 class _Drive:
@@ -215,24 +223,36 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
                 f"scenarios[{i}].sensor.sample_rate_Hz = {s.sensor.sample_rate_Hz!r} differs from "
                 f"scenarios[0].sensor.sample_rate_Hz = {ref.sensor.sample_rate_Hz!r}: a batch shares one time grid"
             )
-    timeline = _Timeline(ref)
+    timeline = _Timeline(scenarios)
     drive = _Drive(scenarios, timeline)
-    # The channels any scenario records, in CHANNELS order.
-    needed = sorted({CHANNELS.index(c) for s in scenarios for c in s.sensor.channels})
+    # The channels any scenario records, in CHANNELS order, with the other axis of the block where a
+    # sensor is turned (it records a projection of both).
+    needed = sorted({CHANNELS.index(c) for s in scenarios for c in s.sensor.channels}
+                    | {CHANNELS.index(_other_axis(c)) for s in scenarios if s.sensor.path.orientation_deg
+                       for c in s.sensor.channels})
     if ref.solver.method == "exact":
         acc, signals = _run_exact(drive, needed, block_steps)
     elif ref.motor_model == "coupled":
         acc, signals = _run_coupled(drive, needed, block_steps)
     else:
         acc, signals = _run_newmark(drive, needed, block_steps)
-    return [_response(s, drive.meshes[b], acc[b], needed, {k: v[b] for k, v in signals.items()}, timeline)
+    return [_response(s, drive.meshes[b], acc[b, :, timeline.lead - timeline.leads[b]:], timeline.leads[b], needed,
+                      {k: v[b] for k, v in signals.items()}, timeline)
             for b, s in enumerate(scenarios)]
 
 
-def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, needed: list[int], signals: dict[str, np.ndarray],
-              timeline: _Timeline) -> Response:
+def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, lead: int, needed: list[int],
+              signals: dict[str, np.ndarray], timeline: _Timeline) -> Response:
+    """The response from the accelerations ``acc``, which start ``lead`` samples before t = 0."""
     time = np.arange(timeline.count) / timeline.fs
-    measured = acc[[needed.index(CHANNELS.index(c)) for c in s.sensor.channels]]
+    path = s.sensor.path
+    if path == SensorPath():
+        measured = acc[[needed.index(CHANNELS.index(c)) for c in s.sensor.channels], lead:]
+    else:
+        rng = s.generators()[2]
+        rows = {c: acc[needed.index(CHANNELS.index(c))] if CHANNELS.index(c) in needed else None for c in CHANNELS}
+        measured = np.stack([path.apply(*_block_axes(rows, c), c[0], timeline.fs, lead, rng)
+                             for c in s.sensor.channels])
     if s.sensor.snr_dB is not None:
         sigma = np.sqrt((measured**2).mean(axis=1, keepdims=True) / 10.0 ** (s.sensor.snr_dB / 10.0))
         measured = measured + sigma * s.generators()[1].standard_normal(measured.shape)
@@ -248,6 +268,17 @@ def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, needed: list[in
         tacho_times_s=_revolution_times(time, signals["phase"] / s.transmission.gearbox.pinion_teeth),
         internal_rate_Hz=timeline.rate,
     )
+
+
+def _other_axis(channel: str) -> str:
+    return ("y" if channel[0] == "x" else "x") + channel[1]
+
+
+def _block_axes(rows: dict, channel: str) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of the channel's block; an axis that was not simulated (an unturned sensor) is zero."""
+    x, y = rows["x" + channel[1]], rows["y" + channel[1]]
+    other = y if x is None else x
+    return (np.zeros_like(other) if x is None else x), (np.zeros_like(other) if y is None else y)
 
 
 def _revolution_times(time: np.ndarray, revolutions: np.ndarray) -> np.ndarray:

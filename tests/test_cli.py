@@ -50,7 +50,7 @@ def test_sample_then_simulate_round_trip(tmp_path, capsys):
     short = tmp_path / "short.json"
     data = json.loads(sc.to_json())
     data["duration_s"] = 0.02
-    data["solver"]["warmup_s"] = 0.01
+    data["solver"]["warmup_s"] = 0.05  # what the sensor path's resonances need
     short.write_text(json.dumps(data))
     out = tmp_path / "run" / "r.npz"
     assert main(["simulate", str(short), "--out", str(out)]) == 0

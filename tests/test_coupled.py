@@ -62,7 +62,7 @@ def test_coupled_mode_equals_solve_ivp_on_a_constant_mesh():
         return np.concatenate([v, minv @ (force - c @ v - k @ q)])
 
     # The run starts at the first internal index, before t = 0, in the quasi-static state.
-    tl = _Timeline(s)
+    tl = _Timeline([s])
     t0 = -tl.first_output * tl.dt
     t_nodes = t0 + np.arange(tl.size // tl.factor + 2) * tl.factor * tl.dt  # one drive node per output sample
     torque0 = float(load(np.array(t0)))

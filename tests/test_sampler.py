@@ -11,7 +11,7 @@ from gear_env.physics.loads import LOAD_KINDS
 from gear_env.physics.motor import motor_torque_from_load
 from gear_env.sampler import UNTIMED_FAMILIES
 
-FAST = dict(duration_s=0.02, solver=SolverSettings(warmup_s=0.01))
+FAST = dict(duration_s=0.02, solver=SolverSettings(method="exact", warmup_s=0.05))  # the warm-up holds any path
 
 
 def draw(sampler, seed, n):

@@ -1,4 +1,5 @@
 import json
+import math
 import subprocess
 import sys
 
@@ -76,9 +77,16 @@ def test_invalid_scenarios_and_sensors_name_the_field():
 
 
 def test_labels_come_from_the_scenario():
-    assert Scenario(load=ConstantLoad(12.0)).labels == {
+    labels = Scenario(load=ConstantLoad(12.0)).labels
+    nuisances = {k: labels.pop(k) for k in ("pink_snr_dB", "mains_Hz", "mesh_mode_Hz", "mean_mesh_stiffness_N_per_m")}
+    assert labels == {
         "faulty": False, "fault_type": "healthy", "fault_wheel": "none", "fault_tooth": -1, "severity": 0.0,
-        "load_family": "constant", "load_frequency_Hz": None, "load_peak_Nm": 12.0}
+        "load_family": "constant", "load_frequency_Hz": None, "load_peak_Nm": 12.0, "runout_m": 0.0,
+        "pitch_error_m": 0.0, "profile_error_m": 0.0, "sensor_gain": 1.0, "sensor_orientation_deg": 0.0,
+        "path_resonances": 0, "spike_rate_Hz": 0.0}
+    assert math.isnan(nuisances["pink_snr_dB"]) and math.isnan(nuisances["mains_Hz"])  # the ideal sensor
+    assert nuisances["mesh_mode_Hz"] == pytest.approx(5687.1, abs=0.1)  # NOTES: the mean system's top mode
+    assert nuisances["mean_mesh_stiffness_N_per_m"] == pytest.approx(2e8)
     lab = Scenario(fault=ToothSpall("wheel", 3, 0.4)).labels
     assert lab["faulty"] and lab["fault_type"] == "spall" and lab["fault_wheel"] == "wheel"
     assert lab["fault_tooth"] == 3 and lab["severity"] == 0.4 and lab["load_family"] == "sawtooth"

@@ -43,6 +43,17 @@ LABEL_FIELDS: dict[str, Any] = {
     "load_family": str,
     "load_frequency_Hz": np.float64,  # NaN for loads without one
     "load_peak_Nm": np.float64,
+    "mean_mesh_stiffness_N_per_m": np.float64,
+    "mesh_mode_Hz": np.float64,
+    "runout_m": np.float64,
+    "pitch_error_m": np.float64,
+    "profile_error_m": np.float64,
+    "sensor_gain": np.float64,
+    "sensor_orientation_deg": np.float64,
+    "path_resonances": np.int32,
+    "pink_snr_dB": np.float64,  # NaN: no pink noise
+    "mains_Hz": np.float64,  # NaN: no mains lines
+    "spike_rate_Hz": np.float64,
 }
 """The labels table: one array per field of ``Scenario.labels``."""
 
