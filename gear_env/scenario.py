@@ -16,9 +16,10 @@ from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
 import numpy as np
+import scipy.linalg
 
 from gear_env.physics.decimate import FINAL_FACTOR, Decimator
-from gear_env.physics.dynamics import modal_analysis
+from gear_env.physics.dynamics import mass_matrix, modal_analysis, stiffness_matrix
 from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.faults import Fault, ToothBreakage, ToothCrack, ToothSpall, Wear
 from gear_env.physics.loads import LoadProfile, SawtoothLoad
@@ -269,7 +270,9 @@ class Scenario(Serializable):
 
 @functools.lru_cache(maxsize=256)
 def _mesh_mode_Hz(gb: Gearbox) -> float:
-    return float(modal_analysis(gb).frequencies_Hz.max())
+    """The highest eigenfrequency of the mean system (eigenvalues only: a label is asked for every episode)."""
+    lam = scipy.linalg.eigvalsh(stiffness_matrix(gb, gb.mean_mesh_stiffness_N_per_m), mass_matrix(gb))
+    return float(np.sqrt(lam.max()) / (2.0 * np.pi))
 
 
 @functools.lru_cache(maxsize=64)

@@ -225,37 +225,48 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
             )
     timeline = _Timeline(scenarios)
     drive = _Drive(scenarios, timeline)
-    # The channels any scenario records, in CHANNELS order, with the other axis of the block where a
-    # sensor is turned (it records a projection of both).
-    needed = sorted({CHANNELS.index(c) for s in scenarios for c in s.sensor.channels}
-                    | {CHANNELS.index(_other_axis(c)) for s in scenarios if s.sensor.path.orientation_deg
-                       for c in s.sensor.channels})
+    # Each scenario's recorded channels (its sensors turned by the path's orientation) as rows over
+    # (x1, y1, x2, y2): the solvers output them directly, so only recorded signals are decimated.
+    mix = np.stack([_sensor_axes(s) for s in scenarios])
+    count = max(len(s.sensor.channels) for s in scenarios)
     if ref.solver.method == "exact":
-        acc, signals = _run_exact(drive, needed, block_steps)
+        acc, signals = _run_exact(drive, mix[:, :count], block_steps)
     elif ref.motor_model == "coupled":
-        acc, signals = _run_coupled(drive, needed, block_steps)
+        acc, signals = _run_coupled(drive, mix, count, block_steps)
     else:
-        acc, signals = _run_newmark(drive, needed, block_steps)
-    return [_response(s, drive.meshes[b], acc[b, :, timeline.lead - timeline.leads[b]:], timeline.leads[b], needed,
+        acc, signals = _run_newmark(drive, mix, count, block_steps)
+    return [_response(s, drive.meshes[b], acc[b, :, timeline.lead - timeline.leads[b]:], timeline.leads[b],
                       {k: v[b] for k, v in signals.items()}, timeline)
             for b, s in enumerate(scenarios)]
 
 
-def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, lead: int, needed: list[int],
-              signals: dict[str, np.ndarray], timeline: _Timeline) -> Response:
-    """The response from the accelerations ``acc``, which start ``lead`` samples before t = 0."""
+def _sensor_axes(s: Scenario) -> np.ndarray:
+    """(4, 4): row j the direction of the scenario's j-th channel over (x1, y1, x2, y2); zero rows pad.
+
+    A sensor turned by t in its block's x-y plane records x cos t + y sin t (x channel) or
+    -x sin t + y cos t (y channel).
+    """
+    t = np.deg2rad(s.sensor.path.orientation_deg)
+    out = np.zeros((len(CHANNELS), len(CHANNELS)))
+    for j, c in enumerate(s.sensor.channels):
+        x, y = CHANNELS.index("x" + c[1]), CHANNELS.index("y" + c[1])
+        out[j, x], out[j, y] = (np.cos(t), np.sin(t)) if c[0] == "x" else (-np.sin(t), np.cos(t))
+    return out
+
+
+def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, lead: int, signals: dict[str, np.ndarray],
+              timeline: _Timeline) -> Response:
+    """The response from the channels' accelerations ``acc``, which start ``lead`` samples before t = 0."""
     time = np.arange(timeline.count) / timeline.fs
-    path = s.sensor.path
+    path, channels = s.sensor.path, len(s.sensor.channels)
+    _, noise, path_stream = s.generators()
     if path == SensorPath():
-        measured = acc[[needed.index(CHANNELS.index(c)) for c in s.sensor.channels], lead:]
+        measured = acc[:channels, lead:]
     else:
-        rng = s.generators()[2]
-        rows = {c: acc[needed.index(CHANNELS.index(c))] if CHANNELS.index(c) in needed else None for c in CHANNELS}
-        measured = np.stack([path.apply(*_block_axes(rows, c), c[0], timeline.fs, lead, rng)
-                             for c in s.sensor.channels])
+        measured = np.stack([path.apply(acc[j], timeline.fs, lead, path_stream) for j in range(channels)])
     if s.sensor.snr_dB is not None:
         sigma = np.sqrt((measured**2).mean(axis=1, keepdims=True) / 10.0 ** (s.sensor.snr_dB / 10.0))
-        measured = measured + sigma * s.generators()[1].standard_normal(measured.shape)
+        measured = measured + sigma * noise.standard_normal(measured.shape)
     return Response(
         scenario=s,
         time_s=time,
@@ -268,17 +279,6 @@ def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, lead: int, need
         tacho_times_s=_revolution_times(time, signals["phase"] / s.transmission.gearbox.pinion_teeth),
         internal_rate_Hz=timeline.rate,
     )
-
-
-def _other_axis(channel: str) -> str:
-    return ("y" if channel[0] == "x" else "x") + channel[1]
-
-
-def _block_axes(rows: dict, channel: str) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) of the channel's block; an axis that was not simulated (an unturned sensor) is zero."""
-    x, y = rows["x" + channel[1]], rows["y" + channel[1]]
-    other = y if x is None else x
-    return (np.zeros_like(other) if x is None else x), (np.zeros_like(other) if y is None else y)
 
 
 def _revolution_times(time: np.ndarray, revolutions: np.ndarray) -> np.ndarray:
@@ -312,10 +312,11 @@ def _stack(objects, *names):
     return (np.stack([getattr(o, k) for o in objects]) for k in names)
 
 
-def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
+def _run_newmark(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     modal = [ModalForm.from_gearbox(s.transmission.gearbox) for s in scenarios]
     lam, c, u, g, rows = _stack(modal, "lam", "c", "u", "g", "bearing_rows")
+    rows = mix @ rows  # the channels' rows
     cm = np.array([m.mesh_damping for m in modal])
     nb = len(scenarios)
 
@@ -333,7 +334,7 @@ def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
         state[b, 0] = eta
         state[b, 2] = m.g * torque + kg0[b] * te_last[b] * m.u - m.lam * eta - kg0[b] * m.u * (m.u @ eta)
     decimator = tl.decimator()
-    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, needed, None])]
+    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, :count, None])]
     breaks, cum, values, nseg, period = drive.mesh
     drive_state = np.stack([start_state(drive.speed[b], tl.factor, drive.half_dt_rate[b], drive.phase0[b],
                                         breaks[b], cum[b], values[b], nseg[b], period[b]) for b in range(nb)])
@@ -350,15 +351,16 @@ def _run_newmark(drive: _Drive, needed: list[int], block_steps: int | None):
         out = np.empty((nb, e - s, rows.shape[1]))
         newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, tm, te_force, state, out)
         # Only the recorded channels go through the anti-alias filters.
-        outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
+        outputs.append(decimator.push(np.swapaxes(out[:, :, :count], 1, 2)))
     return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
 
 
-def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
+def _run_coupled(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     forms = [CoupledForm.from_gearbox(s.transmission.gearbox) for s in scenarios]
     lam, c, u, gm, gl, rows, speed_row, angle_row = _stack(
         forms, "lam", "c", "u", "g_motor", "g_load", "bearing_rows", "speed_row", "angle_row")
+    rows = mix @ rows  # the channels' rows
     cm = np.array([f.mesh_damping for f in forms])
     motor = np.stack([motor_array(s.transmission.motor) for s in scenarios])
     z1 = np.array([float(s.transmission.gearbox.pinion_teeth) for s in scenarios])
@@ -376,7 +378,7 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
         kg0 = drive.meshes[b].sample(first["phase"][b, 0])
         state[b, 2] = (f.g_motor + f.g_load) * torque + kg0 * e0 * f.u - f.lam * eta - kg0 * f.u * (f.u @ eta)
     decimator = tl.decimator()
-    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, needed, None])]
+    outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, :count, None])]
     picked: dict[str, list[np.ndarray]] = {"speed": [], "phase": [], "torque": []}
     beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
     for s, e in _blocks(tl.size, nb, block_steps):
@@ -385,19 +387,20 @@ def _run_coupled(drive: _Drive, needed: list[int], block_steps: int | None):
         aux = np.empty((nb, e - s, 4))
         coupled_batch(lam, c, u, gm, gl, rows, speed_row, angle_row, cm, beta, gamma, tl.dt, motor, z1,
                       drive.phase0, *drive.mesh, *drive.errors, drive.at(drive.torque, s, e - s), state, out, aux)
-        outputs.append(decimator.push(np.swapaxes(out[:, :, needed], 1, 2)))
+        outputs.append(decimator.push(np.swapaxes(out[:, :, :count], 1, 2)))
         for name, col in (("speed", 0), ("phase", 1), ("torque", 3)):
             picked[name].append(_output_phase(aux[..., col], idx, tl))
     signals = {k: np.concatenate(v, axis=-1) for k, v in picked.items()}
     return np.concatenate(outputs, axis=-1), {"load": drive.outputs()["load"]} | signals
 
 
-def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
+def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     gearboxes = [s.transmission.gearbox for s in scenarios]
     modals = [ModalForm.from_gearbox(gb) for gb in gearboxes]
     # Rows over dt: the change of the output over a step is the mean acceleration over it.
-    systems = ExactSystems(gearboxes, drive.meshes, np.stack([m.bearing_rows[needed] for m in modals]) / tl.dt, tl.dt)
+    rows = mix @ np.stack([m.bearing_rows for m in modals]) / tl.dt
+    systems = ExactSystems(gearboxes, drive.meshes, rows, tl.dt)
     nb = len(scenarios)
     edges = np.stack([drive.relative_phase(b, 2) for b in range(nb)])  # relative phase at indices 0, 1
     torque = drive.at(drive.torque, 0, 2)
@@ -411,7 +414,7 @@ def _run_exact(drive: _Drive, needed: list[int], block_steps: int | None):
     p = half(edges) + drive.phase0[:, None]
     systems.propagate(np.array([0.5 * tl.dt]), p, half(torque), drive.error(p), state)
     decimator = tl.decimator()
-    outputs = [decimator.push(np.zeros((nb, len(needed), 1)))]  # index 0: in the discarded warm-up
+    outputs = [decimator.push(np.zeros((nb, mix.shape[1], 1)))]  # index 0: in the discarded warm-up
     phase = np.empty((nb, tl.count))
     for s, e in _blocks(tl.size, nb, block_steps):
         p, tm = np.empty((nb, e - s + 1)), np.empty((nb, e - s + 1))

@@ -13,7 +13,7 @@ FS = 20000.0
 
 
 def _path_output(path: SensorPath, x: np.ndarray, lead: int, seed: int = 0) -> np.ndarray:
-    return path.apply(x, np.zeros_like(x), "x", FS, lead, np.random.default_rng(seed))
+    return path.apply(x, FS, lead, np.random.default_rng(seed))
 
 
 def _amplitude(y: np.ndarray, f: float) -> complex:

@@ -85,8 +85,11 @@ class ManufacturingErrors(Serializable):
             values = getattr(self, seq)
             if not isinstance(values, tuple):
                 raise ValueError(f"{name}.{seq} = {values!r} must be a tuple of numbers")
+            high = MAX_ERROR_M if seq.endswith("_m") else math.inf
+            if all(type(x) is float and low <= x <= high and math.isfinite(x) for x in values):
+                continue  # the common case, checked fast: a sampler draws 60 of them per scenario
             for i, x in enumerate(values):
-                check_range(name, f"{seq}[{i}]", x, low, MAX_ERROR_M if seq.endswith("_m") else math.inf)
+                check_range(name, f"{seq}[{i}]", x, low, high)
         if len(self.profile_errors_m) > MAX_PROFILE_HARMONICS:
             raise ValueError(f"{name}.profile_errors_m has {len(self.profile_errors_m)} harmonics; at most "
                              f"{MAX_PROFILE_HARMONICS}")
@@ -125,12 +128,13 @@ class ManufacturingErrors(Serializable):
         ):
             phi = np.arange(teeth * TABLE_POINTS + 1) / TABLE_POINTS
             table = amp * np.sin(2.0 * np.pi * phi / teeth + phase)
-            if pitch:
-                knots = np.arange(teeth) + 0.5 * c
-                table += np.interp(phi, knots, np.asarray(pitch), period=teeth)
-            if profile:
-                for k, (a, psi) in enumerate(zip(self.profile_errors_m, self.profile_phases_rad, strict=True), 1):
-                    table += a * np.sin(2.0 * np.pi * k * phi + psi)
+            if pitch:  # linear between the knots j + c/2, periodic: one knot more on each side
+                values = np.asarray(pitch)
+                table += np.interp(phi, np.arange(-1, teeth + 1) + 0.5 * c, np.r_[values[-1], values, values[0]])
+            if profile and self.profile_errors_m:  # one mesh cycle, repeated
+                cycle = sum(a * np.sin(2.0 * np.pi * k * phi[:TABLE_POINTS] + psi) for k, (a, psi) in
+                            enumerate(zip(self.profile_errors_m, self.profile_phases_rad, strict=True), 1))
+                table += np.append(np.tile(cycle, teeth), cycle[0])
             table[-1] = table[0]  # periodic to the bit
             parts.append(table)
         return parts[0], parts[1]
@@ -150,10 +154,9 @@ def error_tables(gearboxes: Sequence[Gearbox], errors: Sequence[ManufacturingErr
 
 
 @numba.njit(fastmath={"contract"}, inline="always")
-def _lookup(table, period, phase):
-    x = (phase - math.floor(phase / period) * period) * TABLE_POINTS
-    i = min(int(x), table.size - 2)
-    return table[i] + (x - i) * (table[i + 1] - table[i])
+def _lookup(table, points, i, frac):
+    k = i % points  # the table's point at or below the phase (a non-negative remainder)
+    return table[k] + frac * (table[k + 1] - table[k])
 
 
 @numba.njit(fastmath={"contract"})
@@ -161,12 +164,24 @@ def error_at(tables, periods, phase):
     """e [m] at one mesh phase, from one scenario's ``error_tables`` rows (compiled)."""
     if periods[0] == 0.0:  # no errors
         return 0.0
-    return _lookup(tables[0], periods[0], phase) + _lookup(tables[1], periods[1], phase)
+    x = phase * TABLE_POINTS
+    i = math.floor(x)
+    frac = x - i
+    i = int(i)
+    return (_lookup(tables[0], int(periods[0] * TABLE_POINTS), i, frac)
+            + _lookup(tables[1], int(periods[1] * TABLE_POINTS), i, frac))
+
+
+_CHUNK = 4096
 
 
 @numba.njit(parallel=True)
 def transmission_error(phase, tables, periods, out):
     """e [m] at the mesh phases ``phase`` (B, N) into ``out`` (B, N), from ``error_tables``."""
-    for b in numba.prange(phase.shape[0]):
-        for i in range(phase.shape[1]):
+    n = phase.shape[1]
+    chunks = (n + _CHUNK - 1) // _CHUNK
+    for job in numba.prange(phase.shape[0] * chunks):  # parallel over chunks, even for one scenario
+        b = job // chunks
+        start = (job % chunks) * _CHUNK
+        for i in range(start, min(start + _CHUNK, n)):
             out[b, i] = error_at(tables[b], periods[b], phase[b, i])

@@ -5,7 +5,8 @@ In the order applied here (each part can be left out):
 
 1. orientation: the sensor's axis is turned by ``orientation_deg`` in the
    block's x-y plane, so a channel records x cos(t) + y sin(t) (a y channel
-   -x sin(t) + y cos(t)): a projection of both directions;
+   -x sin(t) + y cos(t)): a projection of both directions (formed by the
+   solvers' output rows, before the anti-alias filter: it is linear);
 2. transfer resonances: housing and mount modes between the bearing and the
    sensor, each a second-order band-pass in parallel with the direct path,
    H(s) = 1 + sum_i g_i (2 zeta_i w_i s) / (s^2 + 2 zeta_i w_i s + w_i^2),
@@ -149,13 +150,11 @@ class SensorPath(Serializable):
         """``lead_s`` in samples at the sensor rate."""
         return math.ceil(self.lead_s * fs_Hz)
 
-    def apply(self, x: np.ndarray, y: np.ndarray, axis: str, fs_Hz: float, lead: int,
-              rng: np.random.Generator) -> np.ndarray:
-        """The recorded channel from its block's x and y accelerations (lead + n samples, t = 0 at ``lead``).
+    def apply(self, signal: np.ndarray, fs_Hz: float, lead: int, rng: np.random.Generator) -> np.ndarray:
+        """The recorded channel from the acceleration along the sensor's (turned) axis.
 
         Args:
-            x, y: the block's accelerations, ``lead`` samples before t = 0 and the n after it.
-            axis: ``"x"`` or ``"y"``, the channel's nominal direction.
+            signal: that acceleration, ``lead`` samples before t = 0 and the n after it.
             fs_Hz: the sensor rate.
             lead: samples before t = 0.
             rng: the stream of the random parts (noise, mains phases, spikes).
@@ -163,9 +162,6 @@ class SensorPath(Serializable):
         Returns:
             (n,) the channel from t = 0 [m/s^2], before the white noise of ``Sensor.snr_dB``.
         """
-        t = math.radians(self.orientation_deg)
-        c, s = math.cos(t), math.sin(t)
-        signal = c * x + s * y if axis == "x" else c * y - s * x
         for r in self.resonances:
             signal = signal + r.gain * _bandpass(signal, r, fs_Hz)
         signal = self.gain * signal[lead:]
