@@ -46,22 +46,27 @@ def healthy_spectra(out: Path) -> None:
     clean = ScenarioSampler(**base, realism=Realism(nuisances=())).sample(rng)
     real = [ScenarioSampler(**base).sample(rng) for _ in range(3)]
     responses = simulate_batch([clean, *real])
-    fig, axes = plt.subplots(len(responses), 1, figsize=(9, 2.2 * len(responses)), sharex=True)
-    for ax, r in zip(axes, responses, strict=True):
+    fig, axes = plt.subplots(len(responses), 2, figsize=(11, 2.3 * len(responses)), sharex="col",
+                             gridspec_kw={"width_ratios": [2, 1]})
+    for row, r in zip(axes, responses, strict=True):
         f, a = amplitude_spectrum(r.channel("y1"), r.scenario.sensor.sample_rate_Hz)
-        ax.semilogy(f, a, lw=0.6)
         fgm = r.mean_mesh_frequency_Hz
-        for k in range(1, int(10000 / fgm) + 1):
-            ax.axvline(k * fgm, color="0.8", lw=0.5, zorder=0)
+        for ax, (lo, hi) in zip(row, ((0.0, 10000.0), (0.0, 1.3 * fgm)), strict=True):
+            keep = (f >= lo) & (f <= hi)
+            ax.semilogy(f[keep], a[keep], lw=0.6)
+            for k in range(1, int(hi / fgm) + 1):
+                ax.axvline(k * fgm, color="0.8", lw=0.5, zorder=0)
+            ax.set_ylim(1e-4, None)
         if r.scenario.errors is None:
-            ax.set_title("clean (the paper's gearbox, perfect gears, ideal sensor)", fontsize=9)
+            title = "clean: the paper's gearbox, perfect gears, ideal sensor"
         else:
             lab = r.scenario.labels
-            ax.set_title(f"realistic: mesh mode {lab['mesh_mode_Hz']:.0f} Hz, run-out {lab['runout_m'] * 1e6:.1f} um, "
-                         f"{lab['path_resonances']} path resonances, mains {lab['mains_Hz']:.0f} Hz", fontsize=9)
-        ax.set_ylabel("|Y1| [m/s^2]")
-        ax.set_ylim(1e-4, None)
-    axes[-1].set_xlabel("frequency [Hz] (grey: mesh harmonics)")
+            title = (f"realistic: mesh mode {lab['mesh_mode_Hz']:.0f} Hz, run-out {lab['runout_m'] * 1e6:.1f} um, "
+                     f"{lab['path_resonances']} path resonance(s), mains {lab['mains_Hz']:.0f} Hz")
+        row[0].set_title(title, fontsize=9, loc="left")
+        row[0].set_ylabel("|Y1| [m/s^2]")
+    axes[-1, 0].set_xlabel("frequency [Hz] (grey: mesh harmonics)")
+    axes[-1, 1].set_xlabel("zoom to the first mesh harmonic [Hz]")
     fig.tight_layout()
     fig.savefig(out / "healthy_spectra.png", dpi=110)
     plt.close(fig)
@@ -70,10 +75,11 @@ def healthy_spectra(out: Path) -> None:
 def spread_figure(spread: dict, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 3.2))
     freqs = spread["all"]
-    ax.boxplot(freqs, whis=(5, 95), showfliers=False)
-    ax.plot(np.arange(1, freqs.shape[1] + 1), spread["paper_Hz"], "r_", ms=20, mew=2, label="paper's stage")
+    modes = np.arange(2, freqs.shape[1] + 2)  # mode 1 is the rigid-body rotation
+    ax.boxplot(freqs, positions=modes, whis=(5, 95), showfliers=False)
+    ax.plot(modes, spread["paper_Hz"], "r_", ms=20, mew=2, label="paper's stage")
     ax.set_yscale("log")
-    ax.set_xlabel("mode (mean system, rigid-body mode left out)")
+    ax.set_xlabel("mode of the mean system (1, the rigid-body rotation, left out)")
     ax.set_ylabel("eigenfrequency [Hz]")
     ax.set_title(f"{spread['draws']} gear stages of the realistic preset (boxes 25-75 %, whiskers 5-95 %)",
                  fontsize=9)

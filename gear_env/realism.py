@@ -149,6 +149,21 @@ class Realism(Serializable):
                              "0 <= low <= high <= 8")
         check_range(name, "resonance_low_Hz", self.resonance_low_Hz, 10.0, 1e6)
 
+    def stiffest(self, gearbox: Gearbox) -> Gearbox:
+        """The gear stage at the stiff, light corner of the structure ranges: the highest eigenfrequencies they
+        can draw (the gearbox itself if structure is not drawn)."""
+        if "structure" not in self.nuisances:
+            return gearbox
+        lo_mass, hi_k = self.mass_scale[0], self.bearing_stiffness_scale[1]
+        changes = {f: getattr(gearbox, f) * lo_mass for f in _MASSES}
+        changes |= {f: getattr(gearbox, f) * self.inertia_scale[0] for f in _INERTIAS}
+        changes |= {f: getattr(gearbox, f) * hi_k for f in _BEARINGS}
+        changes |= {f: getattr(gearbox, f) * self.shaft_stiffness_scale[1] for f in _SHAFTS}
+        kmin = gearbox.mesh_stiffness_min_N_per_m * self.mesh_stiffness_scale[1]
+        changes["mesh_stiffness_min_N_per_m"] = kmin
+        changes["mesh_stiffness_max_N_per_m"] = kmin * self.mesh_stiffness_ratio[1]
+        return dataclasses.replace(gearbox, **changes)
+
     def slowest_path(self, sample_rate_Hz: float) -> SensorPath:
         """A path with the slowest-decaying resonance these ranges can draw (none if none is drawn)."""
         if "resonances" not in self.nuisances or self.resonance_count[1] == 0:

@@ -97,7 +97,8 @@ class ScenarioSampler(Serializable):
         wear_severity_range: (low, high) severity of wear [-].
         channels, sample_rate_Hz: the sensor (see ``Sensor``).
         snr_dB_range: (low, high) SNR [dB], or None for clean signals.
-        load_side, motor_model, solver: as in ``Scenario``, fixed.
+        load_side, motor_model, solver: as in ``Scenario``, fixed; the solver defaults to the exact one, whose
+            grid every drawn gear stage shares (Newmark's step would follow each one's highest mode).
         realism: the nuisances drawn per scenario and their ranges (``Realism``); the default draws all of
             them (the realistic task), ``Realism(nuisances=())`` none (the clean task of the paper).
     """
@@ -122,7 +123,7 @@ class ScenarioSampler(Serializable):
     snr_dB_range: tuple[float, float] | None = (10.0, 40.0)
     load_side: LoadSide = "motor"
     motor_model: MotorModel = "quasi-static"
-    solver: SolverSettings = SolverSettings()
+    solver: SolverSettings = SolverSettings(method="exact")
     realism: Realism = Realism()
 
     def __post_init__(self) -> None:
@@ -169,6 +170,13 @@ class ScenarioSampler(Serializable):
         fixed = Scenario(transmission=self.transmission, load=lightest,
                          sensor=self._sensor(None), duration_s=self.duration_s, load_side=self.load_side,
                          motor_model=self.motor_model, solver=self.solver)
+        # The exact solver's grid must hold the stiffest gear stage the realism can draw.
+        try:
+            dataclasses.replace(fixed, transmission=dataclasses.replace(
+                self.transmission, gearbox=self.realism.stiffest(self.transmission.gearbox)))
+        except ValueError as err:
+            raise ValueError(f"{name}: the realism's stiffest gear stage (the ends of its structure ranges) does not "
+                             f"fit solver.max_mode_Hz: {err}") from None
         # The warm-up must hold the slowest sensor-path resonance the realism can draw.
         try:
             dataclasses.replace(fixed, sensor=dataclasses.replace(

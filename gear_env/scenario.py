@@ -57,9 +57,9 @@ class SolverSettings(Serializable):
             compiled and batched; either motor model) or ``"exact"``
             (exponential propagation split at every stiffness switch, exact
             up to roundoff for the piecewise-constant Kg and the piecewise-linear
-            drive, and sampled at 4 x the sensor rate: within 0.2 % RMS of
-            the same solution sampled 64 x the sensor rate, and the fastest;
-            quasi-static motor only).
+            drive, and sampled on a grid of at least 4 x the sensor rate and
+            ``EXACT_GRID_PER_MODE`` x ``max_mode_Hz``: within 0.5 % RMS of the
+            same solution on a finer grid, and the fastest; quasi-static motor only).
         beta, gamma: Newmark parameters; the default average-acceleration
             rule (1/4, 1/2) is unconditionally stable and adds no numerical
             damping. Must satisfy gamma >= 1/2, beta >= (gamma + 1/2)^2 / 4.
@@ -70,6 +70,12 @@ class SolverSettings(Serializable):
             (a multiple of 4) that meets it. The exact method ignores it.
         warmup_s: simulated time before t = 0 whose start-up transient is
             discarded [s].
+        max_mode_Hz: the highest eigenfrequency (of the stiffest system, Kg =
+            Kgmax) the exact solver's grid is built for [Hz]; a gearbox above it
+            is refused. The grid depends on it and the sensor rate only, so every
+            scenario of a batch shares it. 16 kHz keeps the grid at 4 x a 20 kHz
+            sensor; the realistic preset's gear stages reach 8.4 kHz around the
+            paper's, stages from design data (lighter gears) more.
     """
 
     method: Method = "newmark"
@@ -77,6 +83,7 @@ class SolverSettings(Serializable):
     gamma: float = 0.5
     max_frequency_error: float = 5e-5
     warmup_s: float = 0.1
+    max_mode_Hz: float = 16000.0
 
     def __post_init__(self) -> None:
         if self.method not in get_args(Method):
@@ -84,6 +91,7 @@ class SolverSettings(Serializable):
         check_newmark_parameters(self.beta, self.gamma)
         check_range("SolverSettings", "max_frequency_error", self.max_frequency_error, 0.0, 0.1, low_open=True)
         check_range("SolverSettings", "warmup_s", self.warmup_s, 0.0)
+        check_range("SolverSettings", "max_mode_Hz", self.max_mode_Hz, 100.0, 1e6)
 
 
 @dataclass(frozen=True)
@@ -177,6 +185,13 @@ class Scenario(Serializable):
             raise ValueError(
                 f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "
                 f"sensor.sample_rate_Hz = {self.sensor.sample_rate_Hz!r}"
+            )
+        if self.solver.method == "exact" and _top_mode_Hz(self.transmission.gearbox) > self.solver.max_mode_Hz:
+            raise ValueError(
+                f"Scenario.transmission.gearbox has its highest eigenfrequency at "
+                f"{_top_mode_Hz(self.transmission.gearbox):.0f} Hz (Kg = Kgmax), above SolverSettings.max_mode_Hz = "
+                f"{self.solver.max_mode_Hz:g} Hz, the mode the exact solver's grid is built for: raise max_mode_Hz "
+                f"(the grid then runs at {EXACT_GRID_PER_MODE} x it or more)"
             )
         if self.sensor.path.resonances:
             fs, factor = self.sensor.sample_rate_Hz, self.steps_per_sample
@@ -275,10 +290,23 @@ def _mesh_mode_Hz(gb: Gearbox) -> float:
     return float(np.sqrt(lam.max()) / (2.0 * np.pi))
 
 
+EXACT_GRID_PER_MODE = 5
+"""The exact solver's grid rate over ``SolverSettings.max_mode_Hz``: measured within 0.5 % RMS of a finer
+grid down to 2.6 grid points per period of the highest mode (2 kHz sensor, tests/test_exact.py)."""
+
+
+@functools.lru_cache(maxsize=256)
+def _top_mode_Hz(gb: Gearbox) -> float:
+    """The highest eigenfrequency of the stiffest system (Kg = Kgmax) [Hz]."""
+    lam = scipy.linalg.eigvalsh(stiffness_matrix(gb, gb.mesh_stiffness_max_N_per_m), mass_matrix(gb))
+    return float(np.sqrt(lam.max()) / (2.0 * np.pi))
+
+
 @functools.lru_cache(maxsize=64)
 def _steps_per_sample(gb: Gearbox, sample_rate_Hz: float, solver: SolverSettings) -> int:
-    if solver.method == "exact":  # exact at any step: the grid only samples the output
-        return FINAL_FACTOR
+    if solver.method == "exact":  # exact at any step: the grid samples the output and the drive
+        need = EXACT_GRID_PER_MODE * solver.max_mode_Hz / sample_rate_Hz
+        return FINAL_FACTOR * max(1, math.ceil(need / FINAL_FACTOR))
     # Cached: a modal analysis and a bisection per call cost more than a short simulation.
     f_top = float(modal_analysis(gb, gb.mesh_stiffness_max_N_per_m).frequencies_Hz.max())
     r = steps_per_output(f_top, sample_rate_Hz, solver.beta, solver.gamma, solver.max_frequency_error)

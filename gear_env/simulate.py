@@ -218,6 +218,12 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
                     f"scenarios[{i}].{name} = {getattr(s, name)!r} differs from scenarios[0].{name} = "
                     f"{getattr(ref, name)!r}: a batch shares one time grid and kernel"
                 )
+        if s.steps_per_sample != ref.steps_per_sample:  # Newmark's step follows each gearbox's top mode
+            raise ValueError(
+                f"scenarios[{i}] needs {s.steps_per_sample} internal steps per sample and scenarios[0] "
+                f"{ref.steps_per_sample}: a batch shares one grid (Newmark's step follows each gearbox's highest "
+                "mode; batch gear stages that share it, or use the exact solver, whose grid does not depend on it)"
+            )
         if s.sensor.sample_rate_Hz != ref.sensor.sample_rate_Hz:
             raise ValueError(
                 f"scenarios[{i}].sensor.sample_rate_Hz = {s.sensor.sample_rate_Hz!r} differs from "

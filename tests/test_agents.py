@@ -24,6 +24,8 @@ snr_dB_range = [30.0, 40.0]
 [sampler.solver]
 max_frequency_error = 3e-4
 warmup_s = 0.05
+[sampler.realism]
+nuisances = []  # the clean task: an easy split, one gear stage (Newmark's step then fits the whole batch)
 [splits.train]
 size = 96
 [splits.test]

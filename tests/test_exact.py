@@ -4,7 +4,17 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gear_env import SawtoothLoad, Scenario, SolverSettings, ToothBreakage, ToothCrack, simulate
+from gear_env import (
+    SawtoothLoad,
+    Scenario,
+    Sensor,
+    SolverSettings,
+    ToothBreakage,
+    ToothCrack,
+    Transmission,
+    simulate,
+    simulate_batch,
+)
 from gear_env.physics.dynamics import ModalForm, damping_matrix, mass_matrix, stiffness_matrix, torque_direction
 from gear_env.physics.exact import exact_velocities
 from gear_env.physics.mesh import MeshStiffness
@@ -109,3 +119,50 @@ def test_exact_and_newmark_agree_on_a_broken_tooth():
         runs[method] = simulate(s).acceleration
     err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
     assert np.all(err < 0.02), err
+
+
+_STIFF = dict(block1_mass_kg=1.8 * 0.7, block2_mass_kg=2.5 * 0.7, pinion_inertia_kg_m2=2.7e-4 * 0.7,
+              wheel_inertia_kg_m2=0.0027 * 0.7, bearing_stiffness_x1_N_per_m=2e8, bearing_stiffness_y1_N_per_m=2e8,
+              bearing_stiffness_x2_N_per_m=2e8, bearing_stiffness_y2_N_per_m=2e8,
+              mesh_stiffness_max_N_per_m=2.5e8 * 1.3, mesh_stiffness_min_N_per_m=1.25e8 * 1.3, contact_ratio=1.75,
+              mesh_damping_ratio=0.02)
+_SOFT = dict(block1_mass_kg=1.8 * 1.4, block2_mass_kg=2.5 * 1.4, bearing_stiffness_x1_N_per_m=5e7,
+             bearing_stiffness_y1_N_per_m=5e7, bearing_stiffness_x2_N_per_m=5e7, bearing_stiffness_y2_N_per_m=5e7,
+             mesh_stiffness_max_N_per_m=1.25e8 * 0.75 * 1.5, mesh_stiffness_min_N_per_m=1.25e8 * 0.75,
+             contact_ratio=1.45, mesh_damping_ratio=0.1)
+
+
+@pytest.mark.parametrize("fs", [2000.0, 5000.0, 12800.0, 20000.0])
+@pytest.mark.parametrize("structure", [{}, _STIFF, _SOFT], ids=["paper", "stiff corner", "soft corner"])
+def test_the_exact_grid_is_converged_for_any_sensor_rate_and_the_presets_corners(fs, structure, monkeypatch):
+    """The grid is EXACT_GRID_PER_MODE x max_mode_Hz (16 kHz) or 4 x the sensor rate: within 0.5 % RMS of the
+    same solution on a 4 x finer grid (whose own error is about 16 x smaller), for sensor rates from 2 kHz and the
+    realistic preset's stiffest and softest gear stages (its masses and stiffness ranges' ends). At a 2 kHz sensor
+    the old fixed 4 x grid was 5.7 % off."""
+    g = Gearbox(**structure)
+    s = Scenario(transmission=Transmission(gearbox=g), load=SawtoothLoad(), fault=ToothCrack(severity=0.5),
+                 duration_s=0.1, sensor=Sensor(sample_rate_Hz=fs, channels=("y1", "x2")),
+                 solver=SolverSettings(method="exact", warmup_s=0.02))
+    factor = s.steps_per_sample
+    assert factor * fs >= 5 * 16000.0 and factor % 4 == 0
+    ref = _exact_on_grid(s, 4 * factor, monkeypatch)
+    err = np.linalg.norm(simulate(s).acceleration - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    assert np.all(err < 5e-3), err
+
+
+def test_a_gearbox_above_the_grids_mode_is_refused():
+    stiff = Gearbox(mesh_stiffness_max_N_per_m=2.5e10, mesh_stiffness_min_N_per_m=1.25e10)
+    with pytest.raises(ValueError, match=r"highest eigenfrequency at 56748 Hz \(Kg = Kgmax\), above "
+                                         r"SolverSettings.max_mode_Hz = 16000 Hz"):
+        Scenario(transmission=Transmission(gearbox=stiff), solver=SolverSettings(method="exact"))
+    s = Scenario(transmission=Transmission(gearbox=stiff), solver=SolverSettings(method="exact", max_mode_Hz=6e4))
+    assert s.steps_per_sample * s.sensor.sample_rate_Hz >= 3e5
+
+
+def test_a_newmark_batch_must_share_its_step():
+    a = Scenario(duration_s=0.01, solver=SolverSettings(warmup_s=0.005))
+    stiffer = Gearbox(mesh_stiffness_max_N_per_m=5e8, mesh_stiffness_min_N_per_m=2.5e8)
+    b = Scenario(**vars(a) | {"transmission": Transmission(gearbox=stiffer)})
+    assert a.steps_per_sample != b.steps_per_sample
+    with pytest.raises(ValueError, match=r"scenarios\[1\] needs \d+ internal steps per sample and scenarios\[0\] \d+"):
+        simulate_batch([a, b])

@@ -22,7 +22,7 @@ def test_table_2_numbers():
 
 
 def test_sawtooth_running_speed_matches_notes():
-    # NOTES.md section 3: 10 -> 31.5 N m read at the motor shaft.
+    # docs/paper.md, section 3: 10 -> 31.5 N m read at the motor shaft.
     load = np.linspace(10.0, 31.5, 200001)
     n = running_speed(Motor(), load)
     assert n.mean() == pytest.approx(1306, abs=5)

@@ -119,3 +119,17 @@ def test_realistic_scenarios_round_trip_label_and_simulate_deterministically():
 def test_invalid_realism_names_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Realism(**kwargs)
+
+
+def test_the_sampler_checks_its_stiffest_and_slowest_draws_against_the_solver():
+    """Every drawn gear stage fits the exact solver's grid (the structure ranges' stiff, light corner bounds
+    them all) and every drawn path fits the warm-up, or the sampler is refused when it is built."""
+    sampler = ScenarioSampler()
+    corner = sampler.realism.stiffest(sampler.transmission.gearbox)
+    tops = [modal_analysis(s.transmission.gearbox, s.transmission.gearbox.mesh_stiffness_max_N_per_m)
+            .frequencies_Hz.max() for s in _draws(sampler, 300)]
+    assert max(tops) <= modal_analysis(corner, corner.mesh_stiffness_max_N_per_m).frequencies_Hz.max()
+    with pytest.raises(ValueError, match=r"the realism's stiffest gear stage .* above SolverSettings.max_mode_Hz = "
+                                         r"8000 Hz"):
+        ScenarioSampler(solver=SolverSettings(method="exact", max_mode_Hz=8000.0))
+    ScenarioSampler(solver=SolverSettings(method="exact", max_mode_Hz=8000.0), realism=Realism(nuisances=()))

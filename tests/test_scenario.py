@@ -85,7 +85,7 @@ def test_labels_come_from_the_scenario():
         "pitch_error_m": 0.0, "profile_error_m": 0.0, "sensor_gain": 1.0, "sensor_orientation_deg": 0.0,
         "path_resonances": 0, "spike_rate_Hz": 0.0}
     assert math.isnan(nuisances["pink_snr_dB"]) and math.isnan(nuisances["mains_Hz"])  # the ideal sensor
-    assert nuisances["mesh_mode_Hz"] == pytest.approx(5687.1, abs=0.1)  # NOTES: the mean system's top mode
+    assert nuisances["mesh_mode_Hz"] == pytest.approx(5687.1, abs=0.1)  # docs/paper.md, section 2
     assert nuisances["mean_mesh_stiffness_N_per_m"] == pytest.approx(2e8)
     lab = Scenario(fault=ToothSpall("wheel", 3, 0.4)).labels
     assert lab["faulty"] and lab["fault_type"] == "spall" and lab["fault_wheel"] == "wheel"

@@ -1,7 +1,7 @@
 """Anti-alias filtering and decimation from the internal step to the sensor rate.
 
 The integrator runs far faster than any sensor samples (its step is set by
-accuracy, NOTES.md section 6). Two linear-phase Kaiser FIR stages take the
+accuracy, docs/paper.md, section 6). Two linear-phase Kaiser FIR stages take the
 internal rate down to the output rate: a short filter to 4 x the output rate,
 then a sharp one with its passband to 0.4 x and its stopband from 0.5 x the
 output rate (80 dB). Both stages stream, so memory stays bounded for any

@@ -3,7 +3,7 @@
 Coordinates q = [x1, y1, theta11, theta12, x2, y2, theta21, theta22]
 (block 1: motor 11 and pinion 12; block 2: wheel 21 and machine 22).
 
-The printed Eq. (9) has misprints (NOTES.md section 1); K is derived here
+The printed Eq. (9) has misprints (docs/paper.md, section 1); K is derived here
 from the potential energy V = 1/2 q^T Kbar q + 1/2 Kg(t) delta^2 with the
 mesh deflection of Eq. (1),
 

@@ -28,7 +28,7 @@ LoadSide = Literal["motor", "machine"]
 
 ``"motor"``: the value is the torque at the motor shaft and enters the motor
 characteristic as it is; the machine shaft then carries Z2/Z1 times it. This
-is how the paper's numbers reproduce (NOTES.md section 3: 10 -> 31.5 N m gives
+is how the paper's numbers reproduce (docs/paper.md, section 3: 10 -> 31.5 N m gives
 the paper's 1310 rpm mean speed only when read this way).
 ``"machine"``: the value is the torque at the machine shaft (22) and is
 referred to the motor through the gear ratio, T_M = T_L Z1/Z2.
