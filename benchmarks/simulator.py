@@ -38,6 +38,7 @@ from gear_env.physics.dynamics import (
 )
 from gear_env.physics.newmark import newmark_batch
 from gear_env.physics.params import Gearbox
+from gear_env.realism import Realism
 
 BETA, GAMMA, TORQUE = 0.25, 0.5, 20.0
 TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0, "fault_noise": 1.5}
@@ -147,7 +148,9 @@ def main() -> None:
 
     # 4. End to end at the default accuracy: the paper's sawtooth, a healthy constant load, a sampled
     # scenario with a fault and noise, and the coupled motor mode (warm-up calls compile).
-    sampler = ScenarioSampler(duration_s=e2e_s, fault_probability=1.0, fault_kinds=("crack", "spall", "breakage"))
+    # The clean task and Newmark, like the other Newmark rows (the realistic task's cost: benchmarks/envs.py).
+    sampler = ScenarioSampler(duration_s=e2e_s, fault_probability=1.0, fault_kinds=("crack", "spall", "breakage"),
+                              solver=SolverSettings(), realism=Realism(nuisances=()))
     faulty = sampler.sample(np.random.default_rng(0))  # a local tooth fault, 10-40 dB noise (sampler defaults)
     cases = {
         "sawtooth": Scenario(duration_s=e2e_s),
