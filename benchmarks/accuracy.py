@@ -31,8 +31,9 @@ def exact_on_grid(scenario: Scenario, factor: int) -> np.ndarray:
 def main() -> None:
     print("| max_frequency_error | internal rate [MHz] | relative RMS error " + " / ".join(CHANNELS) + " |")
     print("|---|---|---|")
+    # Both solvers start static (Newmark cannot start steady): the comparison is of the integration alone.
     exact = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1,
-                              solver=SolverSettings(method="exact", warmup_s=0.02))).acceleration
+                              solver=SolverSettings(method="exact", warmup_s=0.02, start="static"))).acceleration
     for tol in (1e-3, 3e-4, 1e-4, 5e-5, 2e-5):
         solver = SolverSettings(max_frequency_error=tol, warmup_s=0.02)
         resp = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1, solver=solver))
@@ -44,7 +45,7 @@ def main() -> None:
     for name, fault in (("healthy", None), ("crack 0.5", ToothCrack(severity=0.5)),
                         ("broken tooth", ToothBreakage(severity=1.0))):
         s = Scenario(load=SawtoothLoad(), fault=fault, duration_s=0.1,
-                     solver=SolverSettings(method="exact", warmup_s=0.02))
+                     solver=SolverSettings(method="exact", warmup_s=0.02, start="static"))
         ref = exact_on_grid(s, 64)
         errs = [np.linalg.norm(exact_on_grid(s, f) - ref) / np.linalg.norm(ref) for f in (4, 8, 16)]
         print(f"| {name} | " + " | ".join(f"{e:.3%}" for e in errs) + " | |")

@@ -36,6 +36,7 @@ CHANNELS: tuple[Channel, ...] = get_args(Channel)
 """Acceleration channels: pinion bearing block (1) and wheel bearing block (2), x or y."""
 
 Method = Literal["newmark", "exact"]
+Start = Literal["auto", "static", "steady"]
 
 MotorModel = Literal["quasi-static", "coupled"]
 """How the motor speed and the mesh phase are obtained.
@@ -70,6 +71,12 @@ class SolverSettings(Serializable):
             (a multiple of 4) that meets it. The exact method ignores it.
         warmup_s: simulated time before t = 0 whose start-up transient is
             discarded [s].
+        start: how the run starts ``warmup_s`` before t = 0: ``"static"`` (at rest in the static deflection
+            under the mean Kg; its transient decays with the slowest mode, 0.04-0.38 s over the realistic
+            preset), ``"steady"`` (the exact solver only: the periodic solution at the starting speed, torque
+            and phase over a whole period of Kg and the manufacturing errors, so a constant load has no
+            start-up transient at all; what remains under a varying load is the response to its variation)
+            or ``"auto"`` (the default: steady with the exact solver, static with Newmark).
         max_mode_Hz: the highest eigenfrequency (of the stiffest system, Kg =
             Kgmax) the exact solver's grid is built for [Hz]; a gearbox above it
             is refused. The grid depends on it and the sensor rate only, so every
@@ -83,6 +90,7 @@ class SolverSettings(Serializable):
     gamma: float = 0.5
     max_frequency_error: float = 5e-5
     warmup_s: float = 0.1
+    start: Start = "auto"
     max_mode_Hz: float = 16000.0
 
     def __post_init__(self) -> None:
@@ -92,6 +100,11 @@ class SolverSettings(Serializable):
         check_range("SolverSettings", "max_frequency_error", self.max_frequency_error, 0.0, 0.1, low_open=True)
         check_range("SolverSettings", "warmup_s", self.warmup_s, 0.0)
         check_range("SolverSettings", "max_mode_Hz", self.max_mode_Hz, 100.0, 1e6)
+        if self.start not in get_args(Start):
+            raise ValueError(f"SolverSettings.start = {self.start!r} must be one of {get_args(Start)}")
+        if self.start == "steady" and self.method != "exact":
+            raise ValueError("SolverSettings.start = 'steady' needs method = 'exact' (its periodic solution comes from "
+                             "the exact propagator)")
 
 
 @dataclass(frozen=True)

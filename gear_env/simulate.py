@@ -150,11 +150,14 @@ class _Drive:
         self.phase0 = -np.array([self.relative_phase(b, timeline.first_output + 1)[-1]
                                  for b in range(len(scenarios))])
 
-    def error(self, phase: np.ndarray) -> np.ndarray:
-        """Transmission error e [m] of each scenario at absolute phases ``phase`` (B, n)."""
-        out = np.empty(phase.shape)
-        transmission_error(np.ascontiguousarray(phase), *self.errors, out)
-        return out
+    def error(self, phase: np.ndarray, b: int | None = None) -> np.ndarray:
+        """Transmission error e [m] of each scenario at absolute phases ``phase`` (B, n), or of scenario b alone
+        at ``phase`` (n,)."""
+        tables, periods = self.errors
+        rows = slice(None) if b is None else slice(b, b + 1)
+        out = np.empty(phase.shape if b is None else (1, phase.size))
+        transmission_error(np.ascontiguousarray(phase).reshape(out.shape), tables[rows], periods[rows], out)
+        return out if b is None else out[0]
 
     def error_at(self, b: int, phase: float) -> float:
         """Transmission error e [m] of scenario b at one absolute phase."""
@@ -400,6 +403,18 @@ def _run_coupled(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | 
     return np.concatenate(outputs, axis=-1), {"load": drive.outputs()["load"]} | signals
 
 
+def _steady(systems: ExactSystems, drive: _Drive, b: int, s: Scenario, phase0: float, torque: float, state) -> None:
+    """Scenario b's periodic state at its starting speed, torque and phase (``SolverSettings.start``)."""
+    gb = s.transmission.gearbox
+    period = drive.meshes[b].period
+    if s.errors is not None:  # the errors repeat with the revolutions of both wheels
+        period = math.lcm(period, gb.pinion_teeth, gb.wheel_teeth)
+    rate = gb.pinion_teeth * drive.speed[b, 0] / 60.0  # mesh cycles per second at index 0
+    n = max(1, math.ceil(period / (rate * drive.timeline.dt)))
+    phase = phase0 + np.arange(n + 1) * (period / n)
+    systems.periodic_state(b, phase, period / (n * rate), torque, drive.error(phase, b), state)
+
+
 def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
     tl, scenarios = drive.timeline, drive.scenarios
     gearboxes = [s.transmission.gearbox for s in scenarios]
@@ -414,6 +429,9 @@ def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
     eta0 = np.stack([m.static_deflection(mesh.mean, torque[b, 0], drive.error_at(b, start[b]))
                      for b, (m, mesh) in enumerate(zip(modals, drive.meshes, strict=True))])
     state = systems.start(eta0, start)
+    if scenarios[0].solver.start in ("steady", "auto"):
+        for b, s in enumerate(scenarios):
+            _steady(systems, drive, b, s, start[b], torque[b, 0], state)
     # Nodes t_0, then the cell edges t_{i + 1/2}: the velocity jump over the cell around index i is dt times
     # the cell's mean acceleration, what the decimator expects. First the half step to t_{1/2}.
     half = lambda x: np.stack([x[:, 0], 0.5 * (x[:, 0] + x[:, 1])], axis=1)  # noqa: E731

@@ -5,6 +5,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gear_env import (
+    ConstantLoad,
     SawtoothLoad,
     Scenario,
     Sensor,
@@ -65,7 +66,7 @@ def test_newmark_at_the_default_step_is_within_1_percent_of_exact():
     """Sawtooth case, 0.1 s after 0.02 s of warm-up: measured 0.71 % relative RMS at the default step."""
     runs = {}
     for method in ("newmark", "exact"):
-        solver = SolverSettings(method=method, warmup_s=0.02)
+        solver = SolverSettings(method=method, warmup_s=0.02, start="static")
         runs[method] = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1, solver=solver)).acceleration
     err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
     assert np.all(err < 0.01), err
@@ -77,7 +78,7 @@ def test_error_falls_at_second_order_with_the_tolerance():
     for tol in (4e-4, 1e-4):
         runs = {}
         for method in ("newmark", "exact"):
-            solver = SolverSettings(method=method, warmup_s=0.01, max_frequency_error=tol)
+            solver = SolverSettings(method=method, warmup_s=0.01, max_frequency_error=tol, start="static")
             runs[method] = simulate(Scenario(duration_s=0.05, solver=solver)).channel("y1")
         errors.append(np.linalg.norm(runs["newmark"] - runs["exact"]) / np.linalg.norm(runs["exact"]))
     # The frequency error scales with dt^2, so 4x tighter is 2x finer and ~4x smaller error.
@@ -114,7 +115,7 @@ def test_exact_and_newmark_agree_on_a_broken_tooth():
     healthy sawtooth) and the exact solver stay within 2 %."""
     runs = {}
     for method in ("newmark", "exact"):
-        solver = SolverSettings(method=method, warmup_s=0.02)
+        solver = SolverSettings(method=method, warmup_s=0.02, start="static")
         s = Scenario(load=SawtoothLoad(), fault=ToothBreakage(severity=1.0), duration_s=0.1, solver=solver)
         runs[method] = simulate(s).acceleration
     err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
@@ -166,3 +167,30 @@ def test_a_newmark_batch_must_share_its_step():
     assert a.steps_per_sample != b.steps_per_sample
     with pytest.raises(ValueError, match=r"scenarios\[1\] needs \d+ internal steps per sample and scenarios\[0\] \d+"):
         simulate_batch([a, b])
+
+
+@pytest.mark.parametrize("fault", [None, ToothCrack(severity=0.5)])
+def test_the_steady_start_leaves_no_start_up_transient(fault):
+    """Constant load, manufacturing errors (period lcm(Z1, Z2) = 40 mesh cycles) and a lightly damped gear stage
+    (its slowest mode decays in 0.19 s): started steady 0.01 s before t = 0, the output is within 1e-3 RMS of a
+    static start 2 s before (whose transient has decayed to e^-10 by then; measured 6e-5-7e-5, the rest of the
+    error tables' node grid). A static start 0.01 s before is 6-9 % off: the artefact the steady start removes."""
+    from gear_env.physics.errors import ManufacturingErrors
+
+    rng = np.random.default_rng(0)
+    errors = ManufacturingErrors(pinion_runout_m=5e-6, wheel_runout_m=8e-6, profile_errors_m=(1e-6,),
+                                 profile_phases_rad=(0.3,), pinion_pitch_errors_m=tuple(rng.normal(0, 2e-6, 20)))
+    base = dict(load=ConstantLoad(18.0), fault=fault, errors=errors, duration_s=0.1,
+                sensor=Sensor(channels=("y1", "x2")))
+    ref = simulate(Scenario(**base, solver=SolverSettings(method="exact", warmup_s=2.0, start="static"))).acceleration
+    rms = np.sqrt(np.mean(ref**2, axis=1))
+
+    def off(start: str) -> np.ndarray:
+        run = simulate(Scenario(**base, solver=SolverSettings(method="exact", warmup_s=0.01, start=start)))
+        return np.sqrt(np.mean((run.acceleration - ref) ** 2, axis=1)) / rms
+
+    assert np.all(off("steady") < 1e-3)
+    assert np.all(off("auto") == off("steady"))  # the exact solver's default
+    assert np.all(off("static") > 1e-2)
+    with pytest.raises(ValueError, match=r"start = 'steady' needs method = 'exact'"):
+        SolverSettings(start="steady")

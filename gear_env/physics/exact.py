@@ -134,6 +134,7 @@ class ExactSystems:
             self.seg_level[b, : seg_level.size] = seg_level
             self._levels.append(lv)
         self.mesh = mesh_arrays(meshes)
+        self._systems = (list(gearboxes), list(meshes), rows)
         self.h = float(h)
         # exp(l h), h phi1(l h) b, h phi2(l h) b, h phi1(l h) u, h phi2(l h) u as (real, imaginary) rows.
         self.regular = np.empty((b_count, n_lev, 10, m))
@@ -156,6 +157,47 @@ class ExactSystems:
             zb = inv @ np.concatenate([basis.T @ eta0[b], np.zeros(basis.shape[1])])
             z[0, b], z[1, b] = zb.real, zb.imag
         return z, cursor, np.zeros((len(self._levels), self.out_rows.shape[3]))
+
+    def periodic_state(self, b: int, phase: np.ndarray, h: float, torque: float, error: np.ndarray, state) -> None:
+        """Set scenario b's eigen-coordinates in ``state`` (from ``start`` at phase[0]) to the periodic solution.
+
+        At a constant mesh rate and torque the system is periodic over the phase interval phase[0] ..
+        phase[-1] (nodes h apart, spanning a period of Kg and of the error e given at them). The state after one
+        period is Phi z + r: Phi, the product of each segment's exp(l h) and the transitions between levels,
+        and r, the forced response from rest (one propagation over the period's nodes). The periodic state
+        solves (I - Phi) z = r, one linear solve; every mode is damped, so I - Phi is regular.
+        """
+        gb, mesh, rows = (x[b] for x in self._systems)
+        n = phase.size - 1
+        sub = ExactSystems([gb], [mesh], rows[None], h)
+        sub_state = sub.start(np.zeros((1, ModalForm.from_gearbox(gb).lam.size)), phase[:1])
+        sub.propagate(np.full(n, h), phase[None], np.full((1, n + 1), torque), error[None], sub_state)
+        m = self.lam.shape[2]
+        turn, seg = float(state[1][b, 0]), int(state[1][b, 1])
+        lev0 = lev = int(self.seg_level[b, seg])
+        pairs = int(self.pairs[b, lev0])
+        kept = m - pairs
+        forced = sub_state[0][0, 0, :kept] + 1j * sub_state[0][1, 0, :kept]
+        r = np.concatenate([forced, np.conj(forced[:pairs])])
+        breaks, _, _, nseg, period = self.mesh
+        rate = (phase[-1] - phase[0]) / (n * h)  # mesh cycles per second
+        phi, at = np.eye(m, dtype=complex), phase[0]
+        while True:  # segment by segment, as the kernel splits a step at a switch
+            nxt = turn * period[b] + breaks[b, seg + 1]
+            end = min(nxt, phase[-1])
+            phi = np.exp(self.lam[b, lev] * ((end - at) / rate))[:, None] * phi
+            if nxt >= phase[-1]:
+                break
+            at, seg = nxt, seg + 1
+            if seg == nseg[b]:
+                seg, turn = 0, turn + 1.0
+            new = int(self.seg_level[b, seg])
+            if new != lev:
+                phi, lev = self.trans[b, lev, new] @ phi, new
+        assert lev == lev0, "a whole period ends on the level it started on"
+        z = np.linalg.solve(np.eye(m) - phi, r)
+        state[0][:, b] = 0.0
+        state[0][0, b, :kept], state[0][1, b, :kept] = z[:kept].real, z[:kept].imag
 
     def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray, error: np.ndarray,
                   state: tuple[np.ndarray, ...]) -> np.ndarray:
