@@ -162,9 +162,10 @@ class ExactSystems:
         """Set scenario b's eigen-coordinates in ``state`` (from ``start`` at phase[0]) to the periodic solution.
 
         At a constant mesh rate and torque the system is periodic over the phase interval phase[0] ..
-        phase[-1] (nodes h apart, spanning a period of Kg and of the error e given at them). The state after one
-        period is Phi z + r: Phi, the product of each segment's exp(l h) and the transitions between levels,
-        and r, the forced response from rest (one propagation over the period's nodes). The periodic state
+        phase[-1] (nodes h apart, spanning a whole number of Kg's periods and a period of the error e given at
+        them). The state after one period is Phi z + r: Phi, the power of the product of each segment's exp(l h)
+        and the transitions between levels over one period of Kg, and r, the forced response from rest (one
+        propagation over the period's nodes). The periodic state
         solves (I - Phi) z = r, one linear solve; every mode is damped, so I - Phi is regular.
         """
         gb, mesh, rows = (x[b] for x in self._systems)
@@ -181,12 +182,15 @@ class ExactSystems:
         r = np.concatenate([forced, np.conj(forced[:pairs])])
         breaks, _, _, nseg, period = self.mesh
         rate = (phase[-1] - phase[0]) / (n * h)  # mesh cycles per second
+        # Kg repeats every period[b] cycles, the errors (forcing only) every phase[-1] - phase[0]: the homogeneous
+        # map over the whole period is the power of the map over one period of Kg.
+        stop = phase[0] + period[b]
         phi, at = np.eye(m, dtype=complex), phase[0]
         while True:  # segment by segment, as the kernel splits a step at a switch
             nxt = turn * period[b] + breaks[b, seg + 1]
-            end = min(nxt, phase[-1])
+            end = min(nxt, stop)
             phi = np.exp(self.lam[b, lev] * ((end - at) / rate))[:, None] * phi
-            if nxt >= phase[-1]:
+            if nxt >= stop:
                 break
             at, seg = nxt, seg + 1
             if seg == nseg[b]:
@@ -194,7 +198,8 @@ class ExactSystems:
             new = int(self.seg_level[b, seg])
             if new != lev:
                 phi, lev = self.trans[b, lev, new] @ phi, new
-        assert lev == lev0, "a whole period ends on the level it started on"
+        assert lev == lev0, "a whole period of Kg ends on the level it started on"
+        phi = np.linalg.matrix_power(phi, round((phase[-1] - phase[0]) / period[b]))
         z = np.linalg.solve(np.eye(m) - phi, r)
         state[0][:, b] = 0.0
         state[0][0, b, :kept], state[0][1, b, :kept] = z[:kept].real, z[:kept].imag
