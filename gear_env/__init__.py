@@ -6,7 +6,9 @@ sensor, seed); ``simulate`` turns it into a ``Response``; a
 ``ScenarioSampler`` draws scenarios at random.
 """
 
+from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.faults import ToothBreakage, ToothCrack, ToothSpall, Wear
+from gear_env.physics.geometry import GearDesign, MotorNameplate, rig
 from gear_env.physics.loads import (
     ConstantLoad,
     DiggingLoad,
@@ -18,6 +20,8 @@ from gear_env.physics.loads import (
     SquareLoad,
 )
 from gear_env.physics.params import Gearbox, Motor, Transmission
+from gear_env.physics.sensor_path import Resonance, SensorPath
+from gear_env.realism import Realism
 from gear_env.sampler import ScenarioSampler
 from gear_env.scenario import Scenario, Sensor, SolverSettings
 from gear_env.simulate import Response, simulate, simulate_batch
@@ -25,16 +29,22 @@ from gear_env.simulate import Response, simulate, simulate_batch
 __all__ = [
     "ConstantLoad",
     "DiggingLoad",
+    "GearDesign",
     "Gearbox",
     "HarmonicLoad",
+    "ManufacturingErrors",
     "Motor",
+    "MotorNameplate",
     "RampLoad",
     "RandomLoad",
+    "Realism",
+    "Resonance",
     "Response",
     "SawtoothLoad",
     "Scenario",
     "ScenarioSampler",
     "Sensor",
+    "SensorPath",
     "SineLoad",
     "SolverSettings",
     "SquareLoad",
@@ -43,6 +53,7 @@ __all__ = [
     "ToothSpall",
     "Transmission",
     "Wear",
+    "rig",
     "simulate",
     "simulate_batch",
 ]
