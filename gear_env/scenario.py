@@ -208,7 +208,7 @@ class Scenario(Serializable):
             )
         if self.sensor.path.resonances:
             fs, factor = self.sensor.sample_rate_Hz, self.steps_per_sample
-            needed = (Decimator(factor, fs, 10**9, 2).span + self.sensor.path.lead_samples(fs) * factor) / (fs * factor)
+            needed = (_filter_span(factor, fs) + self.sensor.path.lead_samples(fs) * factor) / (fs * factor)
             if self.solver.warmup_s < needed:
                 slow = max(self.sensor.path.resonances, key=lambda r: r.decay_s)
                 raise ValueError(
@@ -296,11 +296,16 @@ class Scenario(Serializable):
         return cls.from_dict(data)
 
 
-@functools.lru_cache(maxsize=256)
-def _mesh_mode_Hz(gb: Gearbox) -> float:
-    """The highest eigenfrequency of the mean system (eigenvalues only: a label is asked for every episode)."""
-    lam = scipy.linalg.eigvalsh(stiffness_matrix(gb, gb.mean_mesh_stiffness_N_per_m), mass_matrix(gb))
+@functools.lru_cache(maxsize=512)
+def _highest_mode_Hz(gb: Gearbox, mesh_stiffness_N_per_m: float) -> float:
+    """The highest eigenfrequency at this Kg [Hz] (eigenvalues only: asked for every sampled scenario)."""
+    lam = scipy.linalg.eigvalsh(stiffness_matrix(gb, mesh_stiffness_N_per_m), mass_matrix(gb))
     return float(np.sqrt(lam.max()) / (2.0 * np.pi))
+
+
+def _mesh_mode_Hz(gb: Gearbox) -> float:
+    """The highest eigenfrequency of the mean system (Kg at its time average) [Hz]."""
+    return _highest_mode_Hz(gb, gb.mean_mesh_stiffness_N_per_m)
 
 
 EXACT_GRID_PER_MODE = 5
@@ -308,11 +313,15 @@ EXACT_GRID_PER_MODE = 5
 grid down to 2.6 grid points per period of the highest mode (2 kHz sensor, tests/test_exact.py)."""
 
 
-@functools.lru_cache(maxsize=256)
 def _top_mode_Hz(gb: Gearbox) -> float:
     """The highest eigenfrequency of the stiffest system (Kg = Kgmax) [Hz]."""
-    lam = scipy.linalg.eigvalsh(stiffness_matrix(gb, gb.mesh_stiffness_max_N_per_m), mass_matrix(gb))
-    return float(np.sqrt(lam.max()) / (2.0 * np.pi))
+    return _highest_mode_Hz(gb, gb.mesh_stiffness_max_N_per_m)
+
+
+@functools.lru_cache(maxsize=64)
+def _filter_span(factor: int, sample_rate_Hz: float) -> int:
+    """The anti-alias filters' span in internal samples (a Decimator built once per grid, not per scenario)."""
+    return Decimator(factor, sample_rate_Hz, 10**9, 2).span
 
 
 @functools.lru_cache(maxsize=64)
