@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from gear_env import ConstantLoad, Scenario, ScenarioSampler, Sensor, SolverSettings, simulate
+from gear_env.physics.contact import SLOTS
 from gear_env.physics.dynamics import (
     BEARING_DOFS,
     ModalForm,
@@ -78,12 +79,14 @@ def run_kernel(modal: ModalForm, dt: float, kg: np.ndarray, state0: np.ndarray, 
     b, n = kg.shape
     rep = lambda x: np.repeat(np.asarray(x)[None], b, axis=0)  # noqa: E731
     tm = np.full((b, n), TORQUE)
-    out = np.empty((b, n, 4))
+    out = np.empty((b, n, 5))
+    empty = np.empty((b, 0, SLOTS))
     best = np.inf
     for _ in range(reps):
         state = rep(state0)
         args = (rep(modal.lam), rep(modal.c), rep(modal.u), rep(modal.g), np.full(b, modal.mesh_damping),
-                rep(modal.bearing_rows), BETA, GAMMA, dt, kg, tm, np.zeros_like(tm), state, out)
+                rep(modal.bearing_rows), BETA, GAMMA, dt, kg, tm, np.zeros_like(tm), False, empty, empty,
+                np.empty((b, 0, 2)), state, out)
         t0 = time.perf_counter()
         newmark_batch(*args)
         best = min(best, time.perf_counter() - t0)
@@ -141,7 +144,7 @@ def main() -> None:
     kg = rect_kg(n_naive)
     t_naive, ref = naive(gb, modal, dt, kg)
     _, out = run_kernel(modal, dt, kg[None], modal_start(modal, kg[0]))
-    rel = float(np.abs(out[0] - ref).max() / np.abs(ref).max())
+    rel = float(np.abs(out[0, :, :4] - ref).max() / np.abs(ref).max())
     assert rel <= 1e-9, f"kernel and naive loop disagree: max relative difference {rel:.3g} > 1e-9"
     res["naive"] = {"steps": n_naive, "seconds": t_naive, "steps_per_s": n_naive / t_naive, "max_rel_diff": rel,
                     "speedup": res["single"]["steps_per_s"] / (n_naive / t_naive)}

@@ -73,9 +73,10 @@ class SolverSettings(Serializable):
             discarded [s].
         start: how the run starts ``warmup_s`` before t = 0: ``"static"`` (at rest in the static deflection
             under the mean Kg; its transient decays with the slowest mode, 0.04-0.38 s over the realistic
-            preset), ``"steady"`` (the exact solver only: the periodic solution at the starting speed, torque
-            and phase over a whole period of Kg and the manufacturing errors, so a constant load has no
-            start-up transient at all; what remains under a varying load is the response to its variation)
+            preset), ``"steady"`` (the linear mesh's periodic solution at the starting speed, torque and phase
+            over a whole period of Kg and the manufacturing errors, from the exact propagator, so a constant
+            load has no start-up transient at all; what remains under a varying load is the response to its
+            variation, and with ``contact`` what the contact law changes, which decays in the warm-up)
             or ``"auto"`` (the default: steady with the exact solver, static with Newmark).
         max_mode_Hz: the highest eigenfrequency (of the stiffest system, Kg =
             Kgmax) the exact solver's grid is built for [Hz]; a gearbox above it
@@ -83,6 +84,11 @@ class SolverSettings(Serializable):
             scenario of a batch shares it. 16 kHz keeps the grid at 4 x a 20 kHz
             sensor; the realistic preset's gear stages reach 8.4 kHz around the
             paper's, stages from design data (lighter gears) more.
+        contact: ``False`` (the default): the paper's linear mesh force Kg (delta - e) + c_m (delta' - e'),
+            which pulls the teeth together wherever it is negative and lets a broken tooth's gears turn
+            through each other. ``True``: teeth only push, and pairs off their path touch once the load
+            closes their gap (loss of contact and extended contact, see ``physics.contact``); Newmark only
+            (the exact solver's mesh is linear), quasi-static motor only.
     """
 
     method: Method = "newmark"
@@ -92,8 +98,14 @@ class SolverSettings(Serializable):
     warmup_s: float = 0.1
     start: Start = "auto"
     max_mode_Hz: float = 16000.0
+    contact: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.contact, bool):
+            raise ValueError(f"SolverSettings.contact = {self.contact!r} must be True or False")
+        if self.contact and self.method != "newmark":
+            raise ValueError(f"SolverSettings.contact = True needs method = 'newmark', not {self.method!r} (the exact "
+                             "solver integrates the linear mesh)")
         if self.method not in get_args(Method):
             raise ValueError(f"SolverSettings.method = {self.method!r} must be one of {get_args(Method)}")
         check_newmark_parameters(self.beta, self.gamma)
@@ -102,9 +114,6 @@ class SolverSettings(Serializable):
         check_range("SolverSettings", "max_mode_Hz", self.max_mode_Hz, 100.0, 1e6)
         if self.start not in get_args(Start):
             raise ValueError(f"SolverSettings.start = {self.start!r} must be one of {get_args(Start)}")
-        if self.start == "steady" and self.method != "exact":
-            raise ValueError("SolverSettings.start = 'steady' needs method = 'exact' (its periodic solution comes from "
-                             "the exact propagator)")
 
 
 @dataclass(frozen=True)
@@ -194,6 +203,9 @@ class Scenario(Serializable):
             raise ValueError(f"Scenario.motor_model = {self.motor_model!r} must be one of {get_args(MotorModel)}")
         if self.motor_model == "coupled" and self.solver.method != "newmark":
             raise ValueError("Scenario.solver.method = 'exact' supports motor_model = 'quasi-static' only")
+        if self.motor_model == "coupled" and (self.solver.contact or self.solver.start == "steady"):
+            raise ValueError("Scenario.motor_model = 'coupled' integrates the linear mesh from its quasi-static start: "
+                             "it takes SolverSettings.contact = False and start = 'auto' or 'static'")
         if self.num_samples < 2:
             raise ValueError(
                 f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "

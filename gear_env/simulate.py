@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gear_env.physics.contact import SLOTS, ContactTables
 from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.decimate import Decimator
 from gear_env.physics.drive import drive_batch, drive_phases, edge_batch, start_state
@@ -54,6 +55,9 @@ class Response:
             (mesh phase a multiple of Z1: pinion tooth 0 engaging), in [0,
             duration); the once-per-revolution tachometer.
         internal_rate_Hz: the integration rate [Hz].
+        mesh_force_N: (n,) the mesh force along the line of action at the sample times [N]: the contact
+            law's with ``SolverSettings.contact``, else the linear mesh's Kg (delta - e) + c_m (delta' - e'),
+            which pulls where it is negative. Newmark only (the exact solver does not form it): None there.
     """
 
     scenario: Scenario
@@ -66,6 +70,7 @@ class Response:
     acceleration: np.ndarray
     tacho_times_s: np.ndarray
     internal_rate_Hz: float = field(default=0.0)
+    mesh_force_N: np.ndarray | None = None
 
     def channel(self, name: str) -> np.ndarray:
         """One recorded acceleration channel by name (``"x1"``, ``"y1"``, ``"x2"``, ``"y2"``)."""
@@ -287,6 +292,7 @@ def _response(s: Scenario, mesh: MeshStiffness, acc: np.ndarray, lead: int, sign
         acceleration=measured,
         tacho_times_s=_revolution_times(time, signals["phase"] / s.transmission.gearbox.pinion_teeth),
         internal_rate_Hz=timeline.rate,
+        mesh_force_N=signals.get("mesh_force"),
     )
 
 
@@ -328,40 +334,77 @@ def _run_newmark(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | 
     rows = mix @ rows  # the channels' rows
     cm = np.array([m.mesh_damping for m in modal])
     nb = len(scenarios)
+    settings = scenarios[0].solver
 
-    # Index 0: static equilibrium under the mean Kg, with the acceleration
-    # consistent with the Kg of the first cell (its left half extrapolated).
+    # Index 0: static equilibrium under the mean Kg, or the linear mesh's periodic state (``start``), with the
+    # acceleration consistent with the Kg of the first cell (its left half extrapolated).
     first = drive.evaluate(2)
     p = first["phase"]
     kg0 = [m.average(p[b, 0] - 0.5 * (p[b, 1] - p[b, 0]), 0.5 * (p[b, 0] + p[b, 1]))
            for b, m in enumerate(drive.meshes)]
     state = np.zeros((nb, 3, lam.shape[1]))
     te_last = np.array([drive.error_at(b, p[b, 0]) for b in range(nb)])  # e at the last node
+    if settings.start == "steady":
+        state[:, :2] = _steady_modal(drive, first)
     for b, m in enumerate(modal):
         torque = first["torque"][b, 0]
-        eta = m.static_deflection(drive.meshes[b].mean, torque, te_last[b])
-        state[b, 0] = eta
-        state[b, 2] = m.g * torque + kg0[b] * te_last[b] * m.u - m.lam * eta - kg0[b] * m.u * (m.u @ eta)
+        if settings.start != "steady":
+            state[b, 0] = m.static_deflection(drive.meshes[b].mean, torque, te_last[b])
+        eta, eta_dot = state[b, 0], state[b, 1]
+        state[b, 2] = (m.g * torque - m.c * eta_dot - m.lam * eta
+                       - m.u * (kg0[b] * (m.u @ eta - te_last[b]) + m.mesh_damping * (m.u @ eta_dot)))
     decimator = tl.decimator()
     outputs = [decimator.push(np.einsum("brn,bn->br", rows, state[:, 2])[:, :count, None])]
     breaks, cum, values, nseg, period = drive.mesh
     drive_state = np.stack([start_state(drive.speed[b], tl.factor, drive.half_dt_rate[b], drive.phase0[b],
                                         breaks[b], cum[b], values[b], nseg[b], period[b]) for b in range(nb)])
-    phase = np.empty((nb, tl.count))
-    beta, gamma = scenarios[0].solver.beta, scenarios[0].solver.gamma
+    contact = _contact_tables(scenarios) if settings.contact else None
+    last_node = p[:, 0]  # the phase at the node before the block
+    phase, force = np.empty((nb, tl.count)), []
     for s, e in _blocks(tl.size, nb, block_steps):
         kg, tm, node_phase = np.empty((nb, e - s)), np.empty((nb, e - s)), np.empty((nb, e - s))
         drive_batch(drive.speed, drive.torque, tl.factor, drive.half_dt_rate, drive.phase0, s, e - s, breaks, cum,
                     values, nseg, period, tl.first_output, drive_state, kg, tm, node_phase, phase)
-        # The transmission error's mesh force Kg e + c_m e' at the step ends (e' from the step's change).
+        # The transmission error and its rate at the step ends (e' from the step's change).
         te = drive.error(node_phase)
-        te_force = kg * te + cm[:, None] / tl.dt * np.diff(te, axis=1, prepend=te_last[:, None])
+        te_rate = np.diff(te, axis=1, prepend=te_last[:, None]) / tl.dt
         te_last = te[:, -1]
-        out = np.empty((nb, e - s, rows.shape[1]))
-        newmark_batch(lam, c, u, g, cm, rows, beta, gamma, tl.dt, kg, tm, te_force, state, out)
+        if contact is None:
+            te_force = kg * te + cm[:, None] * te_rate
+            kp = gp = np.empty((nb, 0, SLOTS))
+            err = np.empty((nb, 0, 2))
+        else:
+            nodes = np.concatenate([last_node[:, None], node_phase, drive_state[:, 1:2] + drive.phase0[:, None]], 1)
+            kp, gp = contact.inputs(0.5 * (nodes[:, 1:] + nodes[:, :-1]), node_phase)
+            te_force, err = kg, np.stack([te, te_rate], axis=-1)
+        last_node = node_phase[:, -1]
+        out = np.empty((nb, e - s, rows.shape[1] + 1))
+        newmark_batch(lam, c, u, g, cm, rows, settings.beta, settings.gamma, tl.dt, kg, tm, te_force,
+                      contact is not None, kp, gp, err, state, out)
         # Only the recorded channels go through the anti-alias filters.
         outputs.append(decimator.push(np.swapaxes(out[:, :, :count], 1, 2)))
-    return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
+        force.append(_output_phase(out[:, :, -1], np.arange(s, e), tl))
+    signals = drive.outputs() | {"phase": phase, "mesh_force": np.concatenate(force, axis=-1)}
+    return np.concatenate(outputs, axis=-1), signals
+
+
+def _contact_tables(scenarios: Sequence[Scenario]) -> ContactTables:
+    return ContactTables([s.transmission.gearbox for s in scenarios], [[s.fault] if s.fault else [] for s in scenarios])
+
+
+def _steady_modal(drive: _Drive, first: dict[str, np.ndarray]) -> np.ndarray:
+    """(B, 2, 8) modal displacement and velocity of the linear mesh's periodic state at index 0."""
+    scenarios = drive.scenarios
+    gearboxes = [s.transmission.gearbox for s in scenarios]
+    rows = np.stack([ModalForm.from_gearbox(gb).bearing_rows for gb in gearboxes])
+    systems = ExactSystems(gearboxes, drive.meshes, rows, drive.timeline.dt)
+    start = first["phase"][:, 0]
+    state = systems.start(np.zeros((len(scenarios), rows.shape[2])), start)
+    out = np.empty((len(scenarios), 2, rows.shape[2]))
+    for b, s in enumerate(scenarios):
+        _steady(systems, drive, b, s, start[b], first["torque"][b, 0], state)
+        out[b] = systems.modal_state(b, state)
+    return out
 
 
 def _run_coupled(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | None):

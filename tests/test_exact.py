@@ -192,5 +192,25 @@ def test_the_steady_start_leaves_no_start_up_transient(fault):
     assert np.all(off("steady") < 1e-3)
     assert np.all(off("auto") == off("steady"))  # the exact solver's default
     assert np.all(off("static") > 1e-2)
-    with pytest.raises(ValueError, match=r"start = 'steady' needs method = 'exact'"):
-        SolverSettings(start="steady")
+
+
+def test_newmark_starts_steady_from_the_exact_periodic_state():
+    """Newmark started in the linear mesh's periodic state (the exact propagator's, converted to its modal
+    coordinates) 0.01 s before t = 0 is within 1e-3 RMS of Newmark started static 2 s before (measured 1.2e-4:
+    the difference between the exact and Newmark's periodic solutions, decaying); static 0.01 s before is 8 %
+    off."""
+    from gear_env.physics.errors import ManufacturingErrors
+
+    rng = np.random.default_rng(0)
+    errors = ManufacturingErrors(pinion_runout_m=5e-6, wheel_runout_m=8e-6, profile_errors_m=(1e-6,),
+                                 profile_phases_rad=(0.3,), pinion_pitch_errors_m=tuple(rng.normal(0, 2e-6, 20)))
+    base = dict(load=ConstantLoad(18.0), errors=errors, duration_s=0.1, sensor=Sensor(channels=("y1", "x2")))
+    ref = simulate(Scenario(**base, solver=SolverSettings(warmup_s=2.0, start="static"))).acceleration
+    rms = np.sqrt(np.mean(ref**2, axis=1))
+
+    def off(start: str) -> np.ndarray:
+        run = simulate(Scenario(**base, solver=SolverSettings(warmup_s=0.01, start=start)))
+        return np.sqrt(np.mean((run.acceleration - ref) ** 2, axis=1)) / rms
+
+    assert np.all(off("steady") < 1e-3)
+    assert np.all(off("static") > 1e-2)

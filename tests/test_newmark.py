@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from gear_env import Gearbox
+from gear_env.physics.contact import SLOTS
 from gear_env.physics.dynamics import (
     ModalForm,
     damping_matrix,
@@ -13,6 +14,9 @@ from gear_env.physics.dynamics import (
     torque_direction,
 )
 from gear_env.physics.newmark import NDOF, newmark_batch, newmark_frequency_error, steps_per_output
+
+LINEAR = (False, np.empty((1, 0, SLOTS)), np.empty((1, 0, SLOTS)), np.empty((1, 0, 2)))
+"""The contact arguments of ``newmark_batch`` for the linear mesh."""
 
 
 def run_sdof(omega, zeta, u0, kg, x0, t_end, dt, beta=0.25, gamma=0.5):
@@ -32,9 +36,9 @@ def run_sdof(omega, zeta, u0, kg, x0, t_end, dt, beta=0.25, gamma=0.5):
     state = np.zeros((1, 3, NDOF))
     state[0, 0, 0] = x0
     state[0, 2, 0] = -(omega**2) * x0
-    out = np.empty((1, n, 4))
+    out = np.empty((1, n, 5))
     newmark_batch(lam[None], c[None], u[None], np.zeros((1, NDOF)), np.zeros(1), rows[None], beta, gamma, dt,
-                  np.full((1, n), kg), np.zeros((1, n)), np.zeros((1, n)), state, out)
+                  np.full((1, n), kg), np.zeros((1, n)), np.zeros((1, n)), *LINEAR, state, out)
     return state[0, 0, 0], out[0, :, 0]
 
 
@@ -103,9 +107,9 @@ def test_kernel_equals_dense_newmark_in_physical_coordinates():
     state = np.zeros((1, 3, 8))
     state[0, 0] = eta0
     state[0, 2] = mf.g * tm[0] + te_force[0] * mf.u - mf.lam * eta0 - kg[0] * mf.u * (mf.u @ eta0)
-    out = np.empty((1, n, 4))
+    out = np.empty((1, n, 5))
     newmark_batch(mf.lam[None], mf.c[None], mf.u[None], mf.g[None], np.array([mf.mesh_damping]),
                   mf.bearing_rows[None], 0.25, 0.5, dt, kg[None, 1:].copy(), tm[None, 1:].copy(),
-                  te_force[None, 1:].copy(), state, out)
-    np.testing.assert_allclose(out[0], np.array(ref), rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+                  te_force[None, 1:].copy(), *LINEAR, state, out)
+    np.testing.assert_allclose(out[0, :, :4], np.array(ref), rtol=1e-9, atol=1e-9 * np.abs(ref).max())
     np.testing.assert_allclose(mf.shapes @ state[0, 0], q, rtol=1e-9, atol=1e-9 * np.abs(q).max())

@@ -158,6 +158,16 @@ class ExactSystems:
             z[0, b], z[1, b] = zb.real, zb.imag
         return z, cursor, np.zeros((len(self._levels), self.out_rows.shape[3]))
 
+    def modal_state(self, b: int, state: tuple[np.ndarray, ...]) -> np.ndarray:
+        """(2, 8): scenario b's modal displacement and velocity in ``state`` (from ``start`` or ``propagate``)."""
+        lev = int(self.seg_level[b, int(state[1][b, 1])])
+        basis, _, vecs, _, _, _, pairs = self._levels[b][lev]
+        kept = int(self.kept[b, lev])
+        z = state[0][0, b, :kept] + 1j * state[0][1, b, :kept]
+        x = (vecs @ np.concatenate([z, np.conj(z[:pairs])])).real
+        n = basis.shape[1]
+        return np.stack([basis @ x[:n], basis @ x[n:]])
+
     def periodic_state(self, b: int, phase: np.ndarray, h: float, torque: float, error: np.ndarray, state) -> None:
         """Set scenario b's eigen-coordinates in ``state`` (from ``start`` at phase[0]) to the periodic solution.
 

@@ -36,6 +36,7 @@ __all__ = [
     "mesh_integral",
     "mesh_segment",
     "pair_profile",
+    "pair_profiles",
 ]
 
 
@@ -97,38 +98,28 @@ class MeshStiffness:
 
     @classmethod
     def _assemble(cls, gearbox: Gearbox, modifiers: Sequence[ToothModifier]) -> MeshStiffness:
-        """Assemble Kg(phi) from the pair profile and the tooth modifiers.
+        """Assemble Kg(phi) from the pairs' profiles (``pair_profiles``).
 
         A modifier of severity 0 changes nothing and is left out, so the result
         is the healthy mesh bit for bit (same period, same segments).
         """
-        for m in modifiers:
-            m.check(gearbox)
-        modifiers = [m for m in modifiers if m.severity > 0]
-        period = math.lcm(1, *(m.period(gearbox) for m in modifiers))
-        base = pair_profile(gearbox)
+        profiles, kinds = pair_profiles(gearbox, modifiers)
+        period = kinds.size
         c = gearbox.contact_ratio
 
-        def profile(acting: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-            breaks, values = base
-            for i in acting:
-                breaks, values = modifiers[i].apply(breaks, values)
-            return breaks, values
-
-        def cycle(acting0: tuple[int, ...], acting1: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        def cycle(kind0: int, kind1: int) -> tuple[np.ndarray, np.ndarray]:
             # Pair k on s = u, pair k - 1 on s = u + 1 (while u < c - 1).
-            b0, v0 = profile(acting0)
-            b1, v1 = profile(acting1)
+            b0, v0 = profiles[kind0]
+            b1, v1 = profiles[kind1]
             cuts = np.union1d(b0[b0 < 1.0], b1[b1 >= 1.0] - 1.0)
             cuts = cuts[(cuts >= 0.0) & (cuts < 1.0)]
             return cuts, _piecewise(b0, v0, cuts) + np.where(cuts < c - 1.0, _piecewise(b1, v1, cuts + 1.0), 0.0)
 
-        # A cycle depends only on which modifiers act on its two pairs: most cycles repeat one of a few.
-        acting = [tuple(i for i, m in enumerate(modifiers) if m.acts_on(pair, gearbox)) for pair in range(period)]
+        # A cycle depends only on the profiles of its two pairs: most cycles repeat one of a few.
         cycles: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         all_breaks, all_values = [], []
         for k in range(period):
-            key = (acting[k], acting[(k - 1) % period])
+            key = (int(kinds[k]), int(kinds[(k - 1) % period]))
             if key not in cycles:
                 cycles[key] = cycle(*key)
             cuts, kg = cycles[key]
@@ -175,6 +166,28 @@ def _assemble(cls, gearbox: Gearbox, modifiers: tuple) -> MeshStiffness:
     mesh.breaks.flags.writeable = False  # shared between callers
     mesh.values.flags.writeable = False
     return mesh
+
+
+def pair_profiles(gearbox: Gearbox, modifiers: Sequence[ToothModifier] = ()) -> tuple[list, np.ndarray]:
+    """The distinct pair profiles (breaks, values) and the profile of each pair over one period of the mesh.
+
+    Returns (profiles, kinds): pair j (mod ``kinds.size``, the period in mesh cycles) has the profile
+    ``profiles[kinds[j]]`` along its contact coordinate s in [0, c); ``profiles[0]`` is the healthy one
+    when some pair is healthy. Modifiers of severity 0 are left out.
+    """
+    for m in modifiers:
+        m.check(gearbox)
+    modifiers = [m for m in modifiers if m.severity > 0]
+    period = math.lcm(1, *(m.period(gearbox) for m in modifiers))
+    acting = [tuple(i for i, m in enumerate(modifiers) if m.acts_on(pair, gearbox)) for pair in range(period)]
+    keys = sorted(set(acting), key=len)
+    profiles = []
+    for key in keys:
+        breaks, values = pair_profile(gearbox)
+        for i in key:
+            breaks, values = modifiers[i].apply(breaks, values)
+        profiles.append((breaks, values))
+    return profiles, np.array([keys.index(a) for a in acting], dtype=np.int64)
 
 
 def _piecewise(breaks: np.ndarray, values: np.ndarray, s: np.ndarray) -> np.ndarray:

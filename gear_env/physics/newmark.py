@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from gear_env.physics.contact import contact_force
 from gear_env.physics.params import check_range
 
 __all__ = ["newmark_batch", "newmark_frequency_error", "check_newmark_parameters"]
@@ -80,7 +81,7 @@ def _kernel_source(n: int, n_out: int) -> str:
     """
     modes = range(n)
     lines = [
-        "def newmark_one(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, state, out):",
+        "def newmark_one(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, contact, kp, gp, err, state, out):",
         "    c1 = (0.5 - beta) * dt * dt",
         "    c2 = (1.0 - gamma) * dt",
         "    bdt2 = beta * dt * dt",
@@ -97,8 +98,7 @@ def _kernel_source(n: int, n_out: int) -> str:
         "    q = state[0]",
         "    v = state[1]",
         "    a = state[2]",
-        "    for step in range(kg.size):",
-        "        k = kg[step]",
+        "    for step in range(tm.size):",
         "        f = tm[step]",
     ]
     for i in modes:
@@ -108,9 +108,16 @@ def _kernel_source(n: int, n_out: int) -> str:
         "        sq = " + _tree_sum([f"u[{i}] * qs{i}" for i in modes]),
         "        sv = " + _tree_sum([f"u[{i}] * vs{i}" for i in modes]),
         "        uy0 = " + _tree_sum([f"(ucd[{i}] * vs{i} + uld[{i}] * qs{i})" for i in modes]),
-        "        w = cm * sv + k * sq - te_force[step]",
-        "        sigma = gdt * cm + bdt2 * k",
-        "        t = w + sigma * (f * udg - uy0 - w * udu) / (1.0 + sigma * udu)",
+        "        if contact:",
+        "            free = f * udg - uy0",
+        "            t = contact_force(sq + bdt2 * free - err[step, 0], sv + gdt * free - err[step, 1], bdt2 * udu,",
+        "                              gdt * udu, cm, kp[step], gp[step])",
+        "        else:",
+        "            k = kg[step]",
+        "            w = cm * sv + k * sq - te_force[step]",
+        "            sigma = gdt * cm + bdt2 * k",
+        "            t = w + sigma * (f * udg - uy0 - w * udu) / (1.0 + sigma * udu)",
+        f"        out[step, {n_out}] = t",
     ]
     for i in modes:
         lines.append(f"        a{i} = dg[{i}] * f - dc[{i}] * vs{i} - dl[{i}] * qs{i} - du[{i}] * t")
@@ -123,7 +130,7 @@ def _kernel_source(n: int, n_out: int) -> str:
 
 
 def _compile_kernel():
-    namespace: dict = {}
+    namespace: dict = {"contact_force": contact_force}
     exec(_kernel_source(NDOF, 4), namespace)  # noqa: S102 - our own generated source
     # "contract" lets LLVM fuse multiply-adds; the operation order stays fixed,
     # so the same inputs give the same bits in every process on a machine.
@@ -134,7 +141,7 @@ _newmark_one = _compile_kernel()
 
 
 @numba.njit(parallel=True)
-def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, state, out):
+def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, contact, kp, gp, err, state, out):
     """Advance B systems by ``kg.shape[1]`` Newmark steps, in place.
 
     Args (leading axis B is the batch):
@@ -146,15 +153,18 @@ def newmark_batch(lam, c, u, g, cm, rows, beta, gamma, dt, kg, tm, te_force, sta
         tm: (B, N) motor torque at the end of each step [N m].
         te_force: (B, N) Kg e + c_m e' at the end of each step [N]: the transmission error's force along
             the mesh (``errors``).
+        contact: False for the paper's linear mesh force Kg (u.q - e) + c_m (u.v - e'); True for the
+            contact law (``contact``), from the pairs' stiffness kp and gaps gp (B, N, SLOTS) and the error
+            err (B, N, 2: e, e') at the step ends; kg and te_force are then unused (and the other way round).
         state: (B, 3, n) modal displacement, velocity, acceleration; updated.
-        out: (B, N, 4) written with the output accelerations after each step.
+        out: (B, N, 5) written with the 4 output accelerations and the mesh force [N] after each step.
 
     n must be ``NDOF``. Each system runs serially on one thread, so results do
     not depend on the number of threads.
     """
     for b in numba.prange(kg.shape[0]):
-        _newmark_one(lam[b], c[b], u[b], g[b], cm[b], rows[b], beta, gamma, dt, kg[b], tm[b], te_force[b], state[b],
-                     out[b])
+        _newmark_one(lam[b], c[b], u[b], g[b], cm[b], rows[b], beta, gamma, dt, kg[b], tm[b], te_force[b], contact,
+                     kp[b], gp[b], err[b], state[b], out[b])
 
 
 def steps_per_output(
