@@ -42,8 +42,8 @@ from gear_env import (  # noqa: E402
     simulate_batch,
 )
 
-LINEAR = SolverSettings(start="steady")
-CONTACT = SolverSettings(start="steady", contact=True)
+LINEAR = SolverSettings(method="newmark", start="steady")
+CONTACT = replace(LINEAR, contact=True)
 
 
 def broken_tooth(out: Path) -> dict:

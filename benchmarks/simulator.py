@@ -42,6 +42,7 @@ from gear_env.physics.params import Gearbox
 from gear_env.realism import Realism
 
 BETA, GAMMA, TORQUE = 0.25, 0.5, 20.0
+NEWMARK = SolverSettings(method="newmark")
 TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0, "fault_noise": 1.5}
 
 
@@ -153,15 +154,16 @@ def main() -> None:
     # scenario with a fault and noise, and the coupled motor mode (warm-up calls compile).
     # The clean task and Newmark, like the other Newmark rows (the realistic task's cost: benchmarks/envs.py).
     sampler = ScenarioSampler(duration_s=e2e_s, fault_probability=1.0, fault_kinds=("crack", "spall", "breakage"),
-                              solver=SolverSettings(), realism=Realism(nuisances=()))
+                              solver=NEWMARK, realism=Realism(nuisances=()))
     faulty = sampler.sample(np.random.default_rng(0))  # a local tooth fault, 10-40 dB noise (sampler defaults)
     cases = {
-        "sawtooth": Scenario(duration_s=e2e_s),
-        "sawtooth_newmark_3e-4": Scenario(duration_s=e2e_s, solver=SolverSettings(max_frequency_error=3e-4)),
+        "sawtooth": Scenario(duration_s=e2e_s, solver=NEWMARK),
+        "sawtooth_newmark_3e-4": Scenario(duration_s=e2e_s, solver=replace(NEWMARK, max_frequency_error=3e-4)),
         "sawtooth_exact": Scenario(duration_s=e2e_s, solver=SolverSettings(method="exact")),
-        "constant": Scenario(load=ConstantLoad(), sensor=Sensor(channels=("y1",)), duration_s=e2e_s),
+        "constant": Scenario(load=ConstantLoad(), sensor=Sensor(channels=("y1",)), duration_s=e2e_s,
+                             solver=NEWMARK),
         "sampled_fault_noise": faulty,
-        "coupled": Scenario(duration_s=e2e_s, motor_model="coupled"),
+        "coupled": Scenario(duration_s=e2e_s, motor_model="coupled", solver=NEWMARK),
     }
     for case in cases.values():
         simulate(replace(case, duration_s=0.01))

@@ -24,7 +24,7 @@ from gear_env.physics.loads import (
 )
 from gear_env.physics.motor import motor_torque, starting_torque
 from gear_env.physics.params import Transmission
-from gear_env.scenario import CHANNELS, Scenario
+from gear_env.scenario import CHANNELS, Scenario, SolverSettings
 from gear_env.simulate import Response, simulate, simulate_batch
 
 __all__ = ["PAPER", "amplitude_spectrum", "reproduce", "strongest_lines"]
@@ -134,10 +134,11 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     tr = Transmission()
     motor = tr.motor
-    # Whole load periods (15 Hz), so that means over the signal are cycle means.
+    # Whole load periods (15 Hz), so that means over the signal are cycle means. The paper's integrator.
     duration = 0.2 if quick else 1.0
-    sawtooth = Scenario(transmission=tr, load=SawtoothLoad(), duration_s=duration)
-    constant = Scenario(transmission=tr, load=ConstantLoad(20.5), duration_s=duration)
+    newmark = SolverSettings(method="newmark")
+    sawtooth = Scenario(transmission=tr, load=SawtoothLoad(), duration_s=duration, solver=newmark)
+    constant = Scenario(transmission=tr, load=ConstantLoad(20.5), duration_s=duration, solver=newmark)
     resp_const, resp_saw = simulate_batch([constant, sawtooth])
     resp_coupled = simulate(replace(sawtooth, motor_model="coupled"))
 

@@ -54,13 +54,13 @@ class SolverSettings(Serializable):
     """How the equations of motion are integrated.
 
     Attributes:
-        method: ``"newmark"`` (implicit Newmark, the paper's integrator,
-            compiled and batched; either motor model) or ``"exact"``
-            (exponential propagation split at every stiffness switch, exact
+        method: ``"exact"`` (the default: exponential propagation split at every stiffness switch, exact
             up to roundoff for the piecewise-constant Kg and the piecewise-linear
             drive, and sampled on a grid of at least 4 x the sensor rate and
             ``EXACT_GRID_PER_MODE`` x ``max_mode_Hz``: within 0.5 % RMS of the
-            same solution on a finer grid, and the fastest; quasi-static motor only).
+            same solution on a finer grid, and the fastest; quasi-static motor and linear mesh only) or
+            ``"newmark"`` (implicit Newmark, the paper's integrator, compiled and batched; either motor
+            model, and the contact law).
         beta, gamma: Newmark parameters; the default average-acceleration
             rule (1/4, 1/2) is unconditionally stable and adds no numerical
             damping. Must satisfy gamma >= 1/2, beta >= (gamma + 1/2)^2 / 4.
@@ -91,7 +91,7 @@ class SolverSettings(Serializable):
             (the exact solver's mesh is linear), quasi-static motor only.
     """
 
-    method: Method = "newmark"
+    method: Method = "exact"
     beta: float = 0.25
     gamma: float = 0.5
     max_frequency_error: float = 5e-5
@@ -202,7 +202,8 @@ class Scenario(Serializable):
         if self.motor_model not in get_args(MotorModel):
             raise ValueError(f"Scenario.motor_model = {self.motor_model!r} must be one of {get_args(MotorModel)}")
         if self.motor_model == "coupled" and self.solver.method != "newmark":
-            raise ValueError("Scenario.solver.method = 'exact' supports motor_model = 'quasi-static' only")
+            raise ValueError("Scenario.motor_model = 'coupled' needs solver = SolverSettings(method='newmark'): the "
+                             "exact solver takes the quasi-static motor only")
         if self.motor_model == "coupled" and (self.solver.contact or self.solver.start == "steady"):
             raise ValueError("Scenario.motor_model = 'coupled' integrates the linear mesh from its quasi-static start: "
                              "it takes SolverSettings.contact = False and start = 'auto' or 'static'")

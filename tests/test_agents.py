@@ -22,6 +22,7 @@ severity_range = [0.9, 1.0]
 fixed_loads = [{ kind = "constant", torque_Nm = 20.5 }]
 snr_dB_range = [30.0, 40.0]
 [sampler.solver]
+method = "newmark"
 max_frequency_error = 3e-4
 warmup_s = 0.05
 [sampler.realism]

@@ -199,7 +199,7 @@ def test_contact_keeps_a_broken_tooth_physical():
     """The paper's stage under its sawtooth load, pinion tooth 0 broken off: with the linear mesh the gears
     turn through each other and strike back, 37 x the healthy peak acceleration (a mesh force of -9e4 N);
     with the contact law the force never pulls and the peak is 2.4 x the healthy one (docs/contact.md)."""
-    base = Scenario(duration_s=0.2, sensor=Sensor(snr_dB=None), solver=SolverSettings(start="steady"))
+    base = Scenario(duration_s=0.2, sensor=Sensor(snr_dB=None), solver=SolverSettings(method="newmark", start="steady"))
     peaks, forces = {}, {}
     for contact in (False, True):
         for fault in (None, ToothBreakage(severity=1.0)):
@@ -219,6 +219,9 @@ def test_contact_needs_newmark_and_the_quasi_static_motor():
     with pytest.raises(ValueError, match=r"SolverSettings.contact = 'yes' must be True or False"):
         SolverSettings(contact="yes")
     with pytest.raises(ValueError, match=r"motor_model = 'coupled' integrates the linear mesh"):
-        Scenario(motor_model="coupled", solver=SolverSettings(contact=True))
+        Scenario(motor_model="coupled", solver=SolverSettings(method="newmark", contact=True))
     with pytest.raises(ValueError, match=r"motor_model = 'coupled' integrates the linear mesh"):
-        Scenario(motor_model="coupled", solver=SolverSettings(start="steady"), load=ConstantLoad(10.0))
+        Scenario(motor_model="coupled", solver=SolverSettings(method="newmark", start="steady"),
+                 load=ConstantLoad(10.0))
+    with pytest.raises(ValueError, match=r"motor_model = 'coupled' needs solver = SolverSettings\(method='newmark'\)"):
+        Scenario(motor_model="coupled")

@@ -161,7 +161,7 @@ def test_a_gearbox_above_the_grids_mode_is_refused():
 
 
 def test_a_newmark_batch_must_share_its_step():
-    a = Scenario(duration_s=0.01, solver=SolverSettings(warmup_s=0.005))
+    a = Scenario(duration_s=0.01, solver=SolverSettings(method="newmark", warmup_s=0.005))
     stiffer = Gearbox(mesh_stiffness_max_N_per_m=5e8, mesh_stiffness_min_N_per_m=2.5e8)
     b = Scenario(**vars(a) | {"transmission": Transmission(gearbox=stiffer)})
     assert a.steps_per_sample != b.steps_per_sample
