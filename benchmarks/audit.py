@@ -7,7 +7,9 @@ from one recipe built here:
     task;
 (b) models trained on the realistic task tested on gear stages whose structure lies outside the training
     ranges (heavier, softer: masses and inertias x [1.4, 2], bearings and shafts x [0.25, 0.5], mesh
-    stiffness x [0.5, 0.75]);
+    stiffness x [0.5, 0.75]), and on another geometry: a stage from design data with 24/48 teeth of
+    module 2.5 mm (the paper's pitch radii, so the same shaft speeds and a mesh 1.2 x faster), ISO 6336
+    stiffness and disc inertias, randomized by the realistic preset around it;
 (c) the clean-trained models on each nuisance alone: how far each one moves their false alarms.
 
 Features: the spectrum and the SWVD map of the recipes, the same classifier as the feature benchmark
@@ -34,12 +36,13 @@ from gear_env.realism import NUISANCES
 CLEAN = "{ realism = { nuisances = [] } }"
 OUTSIDE = ("{ realism = { mass_scale = [1.4, 2.0], inertia_scale = [1.4, 2.0], bearing_stiffness_scale = "
            "[0.25, 0.5], shaft_stiffness_scale = [0.25, 0.5], mesh_stiffness_scale = [0.5, 0.75] } }")
+GEOMETRY = "{ rig = { gear = { module_m = 0.0025, pinion_teeth = 24, wheel_teeth = 48 } } }"
 
 
 def recipe_text() -> str:
     splits = [("train_clean", 384, CLEAN), ("validation_clean", 128, CLEAN), ("test_clean", 256, CLEAN),
               ("test_realistic", 256, None), ("train_realistic", 384, None), ("validation_realistic", 128, None),
-              ("test_outside", 256, OUTSIDE)]
+              ("test_outside", 256, OUTSIDE), ("test_geometry", 256, GEOMETRY)]
     splits += [(f"only_{n}", 128, f'{{ realism = {{ nuisances = ["{n}"] }} }}') for n in NUISANCES]
     lines = ['name = "audit"', "seed = 11", "chunk_size = 32", "[sampler]", "duration_s = 0.25",
              "fault_probability = 0.5", "[sampler.solver]", 'method = "exact"', "warmup_s = 0.05"]
@@ -71,7 +74,7 @@ def main() -> None:
     build_dataset(out / "audit.toml", out / "data")
     print(f"dataset built in {time.perf_counter() - t0:.0f} s")
     tests = {"clean": ["validation_clean", "test_clean", "test_realistic"] + [f"only_{n}" for n in NUISANCES],
-             "realistic": ["validation_realistic", "test_outside"]}
+             "realistic": ["validation_realistic", "test_outside", "test_geometry"]}
     result: dict = {}
     for trained, splits in tests.items():
         for feature in ("spectrum", "swvd"):
@@ -95,7 +98,8 @@ def main() -> None:
         print(f"| {label} | {row('clean/spectrum', split)} | {row('clean/swvd', split)} |")
     print("\n(b) trained on the realistic task\n\n| test set | spectrum | SWVD |\n|---|---|---|")
     for split, label in (("validation_realistic", "realistic, training ranges"),
-                         ("test_outside", "structure outside the training ranges")):
+                         ("test_outside", "structure outside the training ranges"),
+                         ("test_geometry", "another geometry: 24/48 teeth, module 2.5 mm")):
         print(f"| {label} | {row('realistic/spectrum', split)} | {row('realistic/swvd', split)} |")
     print("\n(c) trained on the clean task, one nuisance on\n\n| nuisance | spectrum | SWVD |\n|---|---|---|")
     print(f"| none | {row('clean/spectrum', 'test_clean')} | {row('clean/swvd', 'test_clean')} |")
