@@ -20,12 +20,12 @@ from typing import Any
 import numpy as np
 
 from gear_env.data import build_dataset, load_recipe, open_split
+from gear_env.data.recipe import RECIPES
 from gear_env.learn import train_classifier
 from gear_env.learn.train import load_split, predict
 
 __all__ = ["PRESETS", "run_benchmark"]
 
-ROOT = Path(__file__).resolve().parents[1]
 PRESETS = {
     "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2), "epochs": 15,
               "agent_steps": 4096, "agent_episodes": 128, "active_steps": 1024, "active_episodes": 64},
@@ -54,7 +54,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     if unknown:
         raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
     cfg = PRESETS[preset] | (settings or {})
-    recipe = Path(recipe) if recipe else ROOT / "datasets" / cfg["recipe"]
+    recipe = Path(recipe) if recipe else RECIPES / cfg["recipe"]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

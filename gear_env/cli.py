@@ -244,11 +244,12 @@ def main(argv: list[str] | None = None) -> int:
         description="Simulate the recipe's scenarios and store their features in a Zarr v3 store at DIR. "
         "Chunks run in parallel (all cores by default, or on a Dask cluster with --scheduler); the "
         "result is identical whatever the workers. Rerunning an interrupted build resumes it.",
-        epilog="examples:\n  gear-env dataset build datasets/quick.toml --out results/data/quick\n"
+        epilog="examples:\n  gear-env dataset build quick --out results/data/quick\n"
         "  gear-env dataset build datasets/ood-load.toml --out /data/ood --workers 8\n"
         "  gear-env dataset build datasets/ood-load.toml --out /shared/ood --scheduler tcp://10.0.0.5:8786",
     )
-    build.add_argument("recipe", help="recipe TOML file (datasets/*.toml)")
+    build.add_argument("recipe", help="recipe TOML file, or the name of a shipped one (quick, ood-quick, ood-load, "
+                       "paper, rig-32-80, severity: datasets/*.toml)")
     build.add_argument("--out", required=True, help="dataset folder")
     build.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     build.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")

@@ -218,3 +218,34 @@ def test_info_prints_sizes_balance_families_and_completeness(quick_one_worker, c
     assert main(["dataset", "info", str(quick_one_worker)]) == 0
     text = capsys.readouterr().out
     assert "complete" in text and "[validation] 16/16 samples written" in text and "load families" in text
+
+
+def test_shipped_recipes_load_by_name_and_an_unknown_name_lists_them(capsys):
+    assert load_recipe("quick").text == QUICK.read_text()  # datasets/ is the shipped recipes' folder
+    with pytest.raises(RecipeError, match=r"recipe = 'quik' is neither a file nor a shipped recipe; shipped: "
+                                          r"\['ood-load', 'ood-quick', 'paper', 'quick', 'rig-32-80', 'severity'\]"):
+        load_recipe("quik")
+    assert main(["dataset", "build", "quik", "--out", "unused"]) == 2
+    assert "neither a file nor a shipped recipe" in capsys.readouterr().err
+
+
+def test_the_wheel_ships_the_recipes_and_the_benchmark_finds_them_outside_the_checkout(tmp_path):
+    """A built wheel holds every recipe; installed from it (into a folder on the path, no dependencies
+    needed beyond this environment's), the benchmark's quick preset and ``dataset build NAME`` resolve
+    their recipes from the package, not from a checkout."""
+    import zipfile
+
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "-q", "-w", str(tmp_path)],
+                   check=True, cwd=tmp_path)
+    (wheel,) = tmp_path.glob("gear_env-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {f"gear_env/recipes/{p.name}" for p in (ROOT / "datasets").glob("*.toml")} <= set(names)
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    code = ("import gear_env, gear_env.benchmark as b; from gear_env.data import load_recipe; "
+            "print(gear_env.__file__); print(b.RECIPES / b.PRESETS['quick']['recipe']); "
+            "print(load_recipe('quick').name)")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=tmp_path,
+                         env=os.environ | {"PYTHONPATH": str(site)}).stdout.split()
+    assert out[0].startswith(str(site)) and out[1].startswith(str(site)) and Path(out[1]).exists()
+    assert out[2] == "quick"

@@ -115,9 +115,25 @@ class Recipe:
         return np.random.SeedSequence([self.seed, list(self.splits).index(split), chunk])
 
 
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+"""The recipes shipped with the package (``datasets/`` in a checkout links here)."""
+
+
+def recipe_path(recipe: str | Path) -> Path:
+    """A recipe file, or the name of a shipped one (``"quick"`` for ``recipes/quick.toml``)."""
+    path = Path(recipe)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    shipped = RECIPES / f"{path}.toml"
+    if not shipped.exists():
+        names = sorted(p.stem for p in RECIPES.glob("*.toml"))
+        raise RecipeError(f"recipe = {str(recipe)!r} is neither a file nor a shipped recipe; shipped: {names}")
+    return shipped
+
+
 def load_recipe(path: str | Path) -> Recipe:
-    """Read and validate a recipe file."""
-    path = Path(path)
+    """Read and validate a recipe file, or a shipped recipe by name (``recipe_path``)."""
+    path = recipe_path(path)
     try:
         text = path.read_text()
     except OSError as err:
