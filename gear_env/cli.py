@@ -253,7 +253,9 @@ def main(argv: list[str] | None = None) -> int:
     build.add_argument("--out", required=True, help="dataset folder")
     build.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     build.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
-    build.add_argument("--overwrite", action="store_true", help="replace a dataset built from another recipe")
+    build.add_argument("--overwrite", action="store_true",
+                       help="replace what DIR holds (a dataset of another recipe, other files) once the new one is "
+                       "complete; until then it stays as it is")
     build.set_defaults(func=_dataset_build)
     info = dsub.add_parser("info", help="describe a dataset: sizes, balance, loads, severities, completeness",
                            formatter_class=raw, epilog="example:\n  gear-env dataset info results/data/quick --json")

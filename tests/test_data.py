@@ -249,3 +249,63 @@ def test_the_wheel_ships_the_recipes_and_the_benchmark_finds_them_outside_the_ch
                          env=os.environ | {"PYTHONPATH": str(site)}).stdout.split()
     assert out[0].startswith(str(site)) and out[1].startswith(str(site)) and Path(out[1]).exists()
     assert out[2] == "quick"
+
+
+def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_one_worker, tmp_path, monkeypatch):
+    """--overwrite builds beside the old content and swaps only on success: a build that fails part-way
+    leaves the old dataset (or a folder of other files) complete and readable, and the next run resumes the
+    staged store and then replaces it."""
+    import shutil
+
+    import gear_env.data.build as build
+
+    old = tmp_path / "old"
+    shutil.copytree(quick_one_worker, old)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    changed = tmp_path / "changed.toml"
+    changed.write_text(QUICK.read_text().replace("seed = 0", "seed = 1"))
+    real, calls = build.compute_chunk, []
+
+    def failing(*args):
+        calls.append(args)
+        if len(calls) == 2:
+            raise RuntimeError("worker lost")
+        return real(*args)
+
+    monkeypatch.setattr(build, "compute_chunk", failing)
+    for target in (old, other):
+        calls.clear()
+        with pytest.raises(RuntimeError, match="worker lost"):
+            build_dataset(changed, target, workers=1, overwrite=True)
+    assert Store.open(old).manifest["seed"] == 0 and Store.open(old).complete
+    assert (other / "notes.txt").read_text() == "mine"
+    staged = Store.open(tmp_path / ".old.gear-env-build")
+    assert not staged.complete and staged.manifest["seed"] == 1
+    monkeypatch.setattr(build, "compute_chunk", real)
+    done = []
+    store = build_dataset(changed, old, workers=1, overwrite=True, progress=lambda d, t: done.append(d))
+    assert done[0] > 0  # resumed: the first chunk staged before the failure is kept
+    assert store.path == old and store.complete and Store.open(old).manifest["seed"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.gear-env-build", "changed.toml", "old", "other"]
+
+
+def test_one_build_per_folder(quick_one_worker, tmp_path, capsys):
+    """A build holds a lock beside its folder: a second build is refused, naming the holder; a lock whose
+    process is gone (a killed build) is taken over; the lock goes when the build ends."""
+    import socket
+
+    lock = quick_one_worker.with_name(f".{quick_one_worker.name}.gear-env-lock")
+    lock.write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "since": "now"}))
+    try:
+        assert main(["dataset", "build", str(QUICK), "--out", str(quick_one_worker)]) == 2
+        err = capsys.readouterr().err
+        assert f"is being built by another process (pid {os.getpid()} on {socket.gethostname()}" in err
+        gone = subprocess.Popen([sys.executable, "-c", "pass"])
+        gone.wait()
+        lock.write_text(json.dumps({"pid": gone.pid, "host": socket.gethostname(), "since": "then"}))
+        assert build_dataset(QUICK, quick_one_worker, workers=1).complete
+        assert not lock.exists()
+    finally:
+        lock.unlink(missing_ok=True)

@@ -13,8 +13,12 @@ resumes with the chunks not flagged and rewrites any it had begun.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
+import datetime
+import json
 import multiprocessing
 import os
+import socket
 from collections.abc import Callable
 from pathlib import Path
 
@@ -74,13 +78,25 @@ def build_dataset(recipe_path: str | Path, out: str | Path, *, workers: int | No
         out: the dataset folder (a Zarr v3 store).
         workers: local worker processes (default: all cores; 1 runs in this process).
         scheduler: address of a ``dask.distributed`` scheduler; the chunks then run on that cluster.
-        overwrite: replace a dataset at ``out`` built from a different recipe.
+        overwrite: replace what ``out`` holds (a dataset of another recipe, other files) once the new
+            store is complete; until then it is left as it is (``Store.create_or_resume``).
         progress: called with (samples done, samples total) after each chunk.
+
+    One build at a time per folder: a second one is refused while the first holds the folder's lock.
     """
     recipe = load_recipe(recipe_path)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"--workers = {workers!r} must be an integer >= 1")
-    store = Store.create_or_resume(Path(out), recipe, overwrite=overwrite)
+    out = Path(out)
+    with build_lock(out):
+        store = _build(recipe, out, workers, scheduler, overwrite, progress)
+        if store.path != out:
+            store = store.replace(out)
+    return store
+
+
+def _build(recipe, out: Path, workers, scheduler, overwrite: bool, progress) -> Store:
+    store = Store.create_or_resume(out, recipe, overwrite=overwrite)
     todo = [(split, c) for split in recipe.splits for c in range(recipe.chunks(split)) if not store.has_chunk(split, c)]
     total = sum(s.size for s in recipe.splits.values())
     done = total - sum(store.chunk_length(split, c) for split, c in todo)
@@ -97,6 +113,52 @@ def build_dataset(recipe_path: str | Path, out: str | Path, *, workers: int | No
                     progress(done, total)
     store.mark_complete()
     return store
+
+
+@contextlib.contextmanager
+def build_lock(out: Path):
+    """Hold ``out``'s build lock (a file beside it naming the holder) for the ``with`` block.
+
+    A lock left by a build on this host whose process is gone (killed) is taken over.
+    """
+    lock = out.with_name(f".{out.name}.gear-env-lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    me = {"pid": os.getpid(), "host": socket.gethostname(),
+          "since": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                holder = json.loads(lock.read_text())
+            except (OSError, ValueError):
+                holder = {}
+            if holder.get("host") == me["host"] and not _alive(holder.get("pid")):
+                lock.unlink(missing_ok=True)  # its build was killed
+                continue
+            raise ValueError(
+                f"--out = {out} is being built by another process (pid {holder.get('pid')} on "
+                f"{holder.get('host')}, since {holder.get('since')}); wait for it, or remove {lock} if that "
+                "build is gone") from None
+        with os.fdopen(fd, "w") as f:
+            json.dump(me, f)
+        break
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _alive(pid) -> bool:
+    if not isinstance(pid, int):
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process
+    return True
 
 
 class _InProcess(cf.Executor):

@@ -111,7 +111,12 @@ class Store:
 
     @classmethod
     def create_or_resume(cls, path: Path, recipe: Recipe, *, overwrite: bool) -> Store:
-        """The store for ``recipe`` at ``path``: resumed if it was begun from the same recipe."""
+        """The store for ``recipe`` at ``path``: resumed if it was begun from the same recipe.
+
+        With ``overwrite``, a folder that holds anything else is left as it is: the store is built in its
+        staging folder beside it (``staging_path``, resumed there like any store) and takes its place only
+        once complete (``replace``), so a failed or interrupted build loses nothing.
+        """
         if path.exists() and not path.is_dir():
             raise ValueError(f"--out = {path} is a file, not a dataset folder")
         if path.is_dir() and any(path.iterdir()):
@@ -129,7 +134,14 @@ class Store:
                         f"--out = {path} holds a dataset built from a different recipe "
                         f"({existing.manifest['recipe_name']!r}, sha256 {existing.manifest['recipe_sha256'][:12]}); "
                         "pass --overwrite to replace it")
-            shutil.rmtree(path)
+            path = staging_path(path)
+            try:  # our own staging folder: resumed if begun from this recipe, else begun again
+                staged = cls.open(path, mode="r+")
+            except ValueError:
+                staged = None
+            if staged is not None and staged.manifest["recipe_sha256"] == recipe.sha256:
+                return staged
+            shutil.rmtree(path, ignore_errors=True)
         created = not path.exists()
         try:
             return cls._create(path, recipe)
@@ -182,6 +194,19 @@ class Store:
         }
         return cls(path, root)
 
+    def replace(self, target: Path) -> Store:
+        """Move this complete store (built in ``staging_path(target)``) to ``target``, whose old content goes.
+
+        Two renames in one folder: at no moment is there neither the old content nor the new store.
+        """
+        assert self.complete and self.path == staging_path(target), "only a complete staged store replaces"
+        old = target.with_name(f".{target.name}.gear-env-old")
+        shutil.rmtree(old, ignore_errors=True)
+        target.rename(old)
+        self.path.rename(target)
+        shutil.rmtree(old)
+        return Store.open(target, mode="r+")
+
     def has_chunk(self, split: str, chunk: int) -> bool:
         return bool(self.root[f"{split}/written"][chunk])
 
@@ -223,6 +248,11 @@ class Store:
     @property
     def complete(self) -> bool:
         return bool(self.manifest["complete"])
+
+
+def staging_path(path: Path) -> Path:
+    """Where ``--overwrite`` builds the store that replaces ``path``: a hidden folder beside it."""
+    return path.with_name(f".{path.name}.gear-env-build")
 
 
 def _jsonable(params: dict) -> dict:
