@@ -29,11 +29,14 @@ def make(env_id, **kwargs):
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("observation", OBSERVATION_KINDS)
 def test_both_checkers_pass_without_a_warning(env_id, observation):
+    """Exactly what ``gym.make`` returns, the render check on (every render mode the env offers on this
+    machine, each through ``gym.make(spec, render_mode=...)``; CI is headless), warnings as errors."""
     env = make(env_id, observation=observation)
+    assert type(env).__name__ == env_id.replace("-v0", "Env")  # no wrapper: the env ends its own episodes
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no warning is whitelisted
-        gym_check_env(env.unwrapped, skip_render_check=True)
-        sb3_check_env(env.unwrapped, warn=True)
+        gym_check_env(env)
+        sb3_check_env(env, warn=True)
     env.close()
 
 
@@ -42,8 +45,8 @@ def test_dict_observation_passes_both_checkers():
     assert isinstance(env.observation_space, gym.spaces.Dict)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        gym_check_env(env.unwrapped, skip_render_check=True)
-        sb3_check_env(env.unwrapped, warn=True)
+        gym_check_env(env)
+        sb3_check_env(env, warn=True)
 
 
 def test_registration_is_idempotent_and_versioned():
@@ -51,7 +54,9 @@ def test_registration_is_idempotent_and_versioned():
     register_envs()
     for env_id in IDS:
         spec = gym.spec(env_id)
-        assert spec.version == 0 and spec.max_episode_steps is not None
+        # The envs end their own episodes and enforce reset-then-step: gym.make adds no wrapper.
+        assert spec.version == 0 and spec.max_episode_steps is None and not spec.order_enforce
+        assert spec.disable_env_checker
     assert gym.spec("GearDiagnosis-v0").vector_entry_point == "gear_env.envs:GearDiagnosisVectorEnv"
 
 
@@ -124,8 +129,8 @@ def test_replay_mode_serves_stored_episodes_and_passes_the_checkers(quick_datase
     env = gym.make("gear_env:GearDiagnosis-v0", observation="stft", dataset=str(quick_dataset), split="train")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        gym_check_env(env.unwrapped, skip_render_check=True)
-        sb3_check_env(env.unwrapped, warn=True)
+        gym_check_env(env)
+        sb3_check_env(env, warn=True)
     obs, info = env.reset(seed=3)
     # The replayed observation equals the one computed from the stored scenario re-simulated.
     from gear_env import Scenario
@@ -174,6 +179,51 @@ def test_active_env_budget_truncation_and_channels():
     env.reset(seed=1)
     _, reward, terminated, _, info = env.step(info["true_class"])
     assert terminated and reward == 0.0 and info["correct"]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_step_after_the_end_or_before_reset_is_refused(env_id):
+    env = make(env_id, observation="spectrum")
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        env.step(0)
+    env.reset(seed=0)
+    _, _, terminated, truncated, _ = env.step(0)  # a decision
+    assert terminated and not truncated
+    with pytest.raises(RuntimeError, match=r"the episode has ended .*: call reset\(\) before step\(\)"):
+        env.step(0)
+    env.reset(seed=0)
+    env.step(0)  # a new episode accepts a step again
+
+
+def test_the_active_env_enforces_its_own_budget():
+    """max_windows = 8 gives 8 windows, whatever the registration; the step after the budget truncates and
+    the episode is over."""
+    env = gym.make("gear_env:GearActiveDiagnosis-v0", observation="spectrum", max_windows=8,
+                   sampler={"duration_s": 0.05})
+    env.reset(seed=0)
+    look = 2  # binary classes: action 2 asks for the next window on channel 0
+    for windows in range(2, 9):
+        _, _, terminated, truncated, info = env.step(look)
+        assert not (terminated or truncated) and info["windows_used"] == windows
+    _, _, terminated, truncated, _ = env.step(look)
+    assert truncated and not terminated
+    with pytest.raises(RuntimeError, match="the episode has ended"):
+        env.step(0)
+
+
+def test_human_rendering_is_refused_without_a_display():
+    """Headless, the envs offer rgb_array only and refuse 'human' when made (``gym.make`` itself hands a
+    mode an env does not offer to Gymnasium's HumanRendering wrapper)."""
+    from gear_env.envs import GearActiveDiagnosisEnv, GearDiagnosisEnv
+    from gear_env.envs.common import RENDER_MODES
+
+    if "human" in RENDER_MODES:
+        pytest.skip("this machine has a display")
+    for cls in (GearDiagnosisEnv, GearActiveDiagnosisEnv):
+        assert cls.metadata["render_modes"] == ["rgb_array"]
+        with pytest.raises(ValueError, match=r"render_mode = 'human' must be None or one of \['rgb_array'\] "
+                                             r"\('human' needs a display"):
+            cls(render_mode="human", sampler=FAST)
 
 
 def test_render_rgb_array():

@@ -10,14 +10,20 @@ __all__ = ["DEFAULT_MAX_WINDOWS", "OBSERVATION_KINDS", "GearActiveDiagnosisEnv",
 
 
 def register_envs() -> None:
-    """Register the envs with Gymnasium (idempotent: a second call changes nothing)."""
+    """Register the envs with Gymnasium (idempotent: a second call changes nothing).
+
+    ``gym.make`` returns the env itself, unwrapped: each env ends its own episodes (one decision, or the
+    active env's ``max_windows`` budget, whatever the registration says), refuses ``step`` before
+    ``reset`` and after the end, and passes both env checkers as ``gym.make`` returns it (the tests run
+    them), so no ``TimeLimit``, order enforcing or passive checker wrapper is added.
+    """
     import gymnasium as gym
 
+    bare = dict(order_enforce=False, disable_env_checker=True)
     specs = {
         "GearDiagnosis-v0": dict(entry_point="gear_env.envs:GearDiagnosisEnv",
-                                 vector_entry_point="gear_env.envs:GearDiagnosisVectorEnv", max_episode_steps=1),
-        "GearActiveDiagnosis-v0": dict(entry_point="gear_env.envs:GearActiveDiagnosisEnv",
-                                       max_episode_steps=DEFAULT_MAX_WINDOWS),
+                                 vector_entry_point="gear_env.envs:GearDiagnosisVectorEnv", **bare),
+        "GearActiveDiagnosis-v0": dict(entry_point="gear_env.envs:GearActiveDiagnosisEnv", **bare),
     }
     for env_id, kwargs in specs.items():
         if env_id not in gym.registry:

@@ -9,7 +9,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gear_env.envs.common import Diagnosis, class_of, render_window, show, window_tacho
+from gear_env.envs.common import (
+    RENDER_MODES,
+    Diagnosis,
+    check_render_mode,
+    class_of,
+    render_window,
+    show,
+    window_tacho,
+)
 from gear_env.envs.observation import Observer
 from gear_env.sampler import ScenarioSampler
 from gear_env.simulate import simulate
@@ -61,7 +69,8 @@ class GearActiveDiagnosisEnv(gym.Env):
     - `observation`: one kind (`"swvd"`, `"stft"`, `"spectrum"`, `"envelope"`, `"order"`).
     - `classes`, `costs`, `sampler`, `render_mode`: as in `GearDiagnosis-v0` (the sampler's
       `duration_s` is the window length; its `channels` the channels one can ask for).
-    - `max_windows`: the budget (default 4; registered `max_episode_steps` matches it).
+    - `max_windows`: the budget (default 4), enforced by the env: the step after the last window is
+      truncated.
     - `window_cost`: cost of each window after the first (default 0.05).
 
     ## Version History
@@ -70,7 +79,7 @@ class GearActiveDiagnosisEnv(gym.Env):
       until the exact solver replaced it, which changed the observations for a given seed).
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(self, observation: str = "swvd", classes: str = "binary", costs=None,
                  sampler: ScenarioSampler | dict | None = None, max_windows: int = DEFAULT_MAX_WINDOWS,
@@ -81,8 +90,7 @@ class GearActiveDiagnosisEnv(gym.Env):
             raise ValueError(f"max_windows = {max_windows!r} must be an integer >= 1")
         if not isinstance(window_cost, int | float) or not np.isfinite(window_cost) or window_cost < 0:
             raise ValueError(f"window_cost = {window_cost!r} must be a finite number >= 0")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r} must be None or one of {self.metadata['render_modes']}")
+        check_render_mode(render_mode)
         self.diagnosis = Diagnosis(observation, classes, costs, sampler)
         d = self.diagnosis
         self.channels = d.sampler.channels
@@ -130,19 +138,25 @@ class GearActiveDiagnosisEnv(gym.Env):
         self._seen = [self._window(0, 0)]
         self._next = 1
         self._channel = 0
+        self._ended = False
         return self._observation(), self._info()
 
     def step(self, action):
         if self._record is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended:
+            raise RuntimeError("the episode has ended (decided, or its window budget spent): call reset() before "
+                               "step()")
         if not self.action_space.contains(action):
             raise ValueError(f"action = {action!r} is not in {self.action_space}")
         action = int(action)
         k = len(self.diagnosis.classes)
         if action < k:
+            self._ended = True
             info = self._info(action)
             return self._observation(), self.diagnosis.reward(info["true_class"], action), True, False, info
         if self._next >= self.max_windows:
+            self._ended = True  # the env's own budget, whatever the registration
             return self._observation(), -self.window_cost, False, True, self._info()
         self._channel = action - k
         self._seen.append(self._window(self._next, self._channel))

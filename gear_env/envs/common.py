@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -166,13 +166,19 @@ def render_window(window: np.ndarray, fs_Hz: float, title: str) -> np.ndarray:
     return image
 
 
-def show(image: np.ndarray) -> None:
-    """Display an image with matplotlib when a display exists (render_mode="human")."""
-    import os
+RENDER_MODES = ["rgb_array", "human"] if os.name == "nt" or os.environ.get("DISPLAY") else ["rgb_array"]
+"""The render modes: ``"human"`` only where a display exists (DISPLAY set when the package is imported),
+so a headless machine refuses it when the env is made instead of warning at every frame."""
 
-    if not os.environ.get("DISPLAY") and os.name != "nt":
-        gym.logger.warn("render_mode='human' needs a display; none found (DISPLAY is unset)")
-        return
+
+def check_render_mode(render_mode: str | None) -> None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        hint = "" if render_mode != "human" else " ('human' needs a display: DISPLAY is unset)"
+        raise ValueError(f"render_mode = {render_mode!r} must be None or one of {RENDER_MODES}{hint}")
+
+
+def show(image: np.ndarray) -> None:
+    """Display an image with matplotlib (render_mode="human", offered only with a display)."""
     import matplotlib.pyplot as plt
 
     plt.imshow(image)

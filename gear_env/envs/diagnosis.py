@@ -12,7 +12,16 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
-from gear_env.envs.common import Diagnosis, class_of, fresh, render_window, show, window_tacho
+from gear_env.envs.common import (
+    RENDER_MODES,
+    Diagnosis,
+    check_render_mode,
+    class_of,
+    fresh,
+    render_window,
+    show,
+    window_tacho,
+)
 from gear_env.sampler import ScenarioSampler
 from gear_env.scenario import Scenario
 from gear_env.simulate import simulate_batch
@@ -117,13 +126,12 @@ class GearDiagnosisEnv(gym.Env):
       until the exact solver replaced it, which changed the observations for a given seed).
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(self, observation: str | list[str] = "swvd", classes: str = "binary", costs=None,
                  sampler: ScenarioSampler | dict | None = None, dataset: str | None = None, split: str = "train",
                  render_mode: str | None = None):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r} must be None or one of {self.metadata['render_modes']}")
+        check_render_mode(render_mode)
         self.diagnosis = Diagnosis(observation, classes, costs, sampler, dataset, split)
         self.observation_space = self.diagnosis.observation_space
         self.action_space = spaces.Discrete(len(self.diagnosis.classes))
@@ -133,13 +141,17 @@ class GearDiagnosisEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._episode = _episodes(self.diagnosis, [self.np_random], options)[0]
+        self._ended = False
         return fresh(self._episode["observation"]), _info(self.diagnosis, self._episode)
 
     def step(self, action):
         if self._episode is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended:
+            raise RuntimeError("the episode has ended (its decision was made): call reset() before step()")
         if not self.action_space.contains(action):
             raise ValueError(f"action = {action!r} is not in {self.action_space}")
+        self._ended = True
         info = _info(self.diagnosis, self._episode, int(action))
         reward = self.diagnosis.reward(info["true_class"], int(action))
         return fresh(self._episode["observation"]), reward, True, False, info
@@ -161,17 +173,16 @@ class GearDiagnosisVectorEnv(VectorEnv):
     one batched kernel call. Autoreset is `NEXT_STEP` (the step after an episode's end returns
     the first observation of the next, with reward 0). Sub-environment i is seeded with
     `seed + i`, like `SyncVectorEnv`, so both give the same observations (see the single env
-    for the arguments; `max_episode_steps` truncates, though every episode ends in one step)."""
+    for the arguments; every episode ends in one step, terminated, never truncated)."""
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int = 1, render_mode: str | None = None, **kwargs):
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} must be an integer >= 1")
         if render_mode is not None and render_mode != "rgb_array":
             raise ValueError(f"render_mode = {render_mode!r} must be None or 'rgb_array'")
         self.num_envs = num_envs
-        self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.diagnosis = Diagnosis(**kwargs)
         self.single_observation_space = self.diagnosis.observation_space
@@ -180,7 +191,6 @@ class GearDiagnosisVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._rngs: list[np.random.Generator] | None = None
         self._episodes: list[dict[str, Any]] = []
-        self._steps = np.zeros(num_envs, dtype=np.int64)
         self._done = np.zeros(num_envs, dtype=bool)
 
     def _observations(self) -> Any:
@@ -192,7 +202,6 @@ class GearDiagnosisVectorEnv(VectorEnv):
         if seed is not None or self._rngs is None:
             self._rngs = [seeding.np_random(None if seed is None else seed + i)[0] for i in range(self.num_envs)]
         self._episodes = _episodes(self.diagnosis, self._rngs, options)
-        self._steps[:] = 0
         self._done[:] = False
         infos: dict[str, Any] = {}
         for i, e in enumerate(self._episodes):
@@ -211,7 +220,6 @@ class GearDiagnosisVectorEnv(VectorEnv):
             fresh = _episodes(self.diagnosis, [self._rngs[i] for i in restart], None)
             for i, e in zip(restart, fresh, strict=True):
                 self._episodes[i] = e
-                self._steps[i] = 0
         for i in range(self.num_envs):
             if i in restart:
                 infos = self._add_info(infos, _info(self.diagnosis, self._episodes[i]), i)
@@ -221,13 +229,9 @@ class GearDiagnosisVectorEnv(VectorEnv):
             info = _info(self.diagnosis, self._episodes[i], int(actions[i]))
             rewards[i] = self.diagnosis.reward(info["true_class"], int(actions[i]))
             terminated[i] = True
-            self._steps[i] += 1
             infos = self._add_info(infos, info, i)
-        # As gymnasium's TimeLimit: truncated once the step count reaches the limit, terminated or not.
-        truncated = self._steps >= self.max_episode_steps
-        truncated[restart] = False
-        self._done = terminated | truncated
-        return self._observations(), rewards, terminated, truncated, infos
+        self._done = terminated
+        return self._observations(), rewards, terminated, np.zeros(self.num_envs, dtype=bool), infos
 
     def render(self):
         if self.render_mode is None or not self._episodes:
