@@ -81,3 +81,17 @@ def test_sample_then_simulate_round_trip(tmp_path, capsys):
         with pytest.raises(SystemExit):
             main([command, "--help"])
         assert "examples:" in capsys.readouterr().out
+
+
+def test_import_and_help_load_no_heavy_layer():
+    """``import gear_env`` and ``gear-env --help`` (in a fresh process) load neither torch, SB3, dask, zarr nor
+    matplotlib: each is imported where it is used."""
+    import subprocess
+    import sys
+
+    heavy = ("torch", "stable_baselines3", "dask", "distributed", "zarr", "matplotlib")
+    code = ("import sys, contextlib, io\nimport gear_env\nfrom gear_env.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n    main(['--help'])\n"
+            f"print([m for m in {heavy!r} if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert out.strip() == "[]", out

@@ -25,12 +25,14 @@ import datetime
 import json
 import shutil
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import zarr
 
 from gear_env.data.recipe import ANGLE_KINDS, Recipe
+
+if TYPE_CHECKING:
+    import zarr
 
 __all__ = ["LABEL_FIELDS", "Store", "tacho_capacity"]
 
@@ -104,6 +106,8 @@ class Store:
         path = Path(path)
         if not (path / "zarr.json").is_file():
             raise ValueError(f"{path} is not a gear-env dataset (no zarr.json)")
+        import zarr  # here, not at the top: ``import gear_env`` stays free of the storage layer
+
         root = zarr.open_group(str(path), mode=mode)
         if "manifest" not in root.attrs:
             raise ValueError(f"{path} is a Zarr store but not a gear-env dataset (no manifest)")
@@ -156,6 +160,8 @@ class Store:
         sampler = next(iter(recipe.splits.values())).sampler
         n = int(round(sampler.duration_s * sampler.sample_rate_Hz))
         path.mkdir(parents=True, exist_ok=True)
+        import zarr
+
         root = zarr.open_group(str(path), mode="w")
         for fname, (_, axes) in shapes.items():
             for axis, values in axes.items():
