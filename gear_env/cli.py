@@ -108,9 +108,13 @@ def _dataset_info(args: argparse.Namespace) -> int:
     from gear_env.data import summary
 
     info = summary(args.dataset)
+    if args.verify:
+        from gear_env.data import Store
+
+        info["problems"] = Store.open(args.dataset).verify()
     if args.json:
         print(json.dumps(info, indent=2))
-        return 0
+        return 1 if info.get("problems") else 0
     state = "complete" if info["complete"] else "INCOMPLETE (rerun the build command to resume it)"
     print(f"{info['path']}: recipe {info['recipe']!r} ({info['recipe_sha256'][:12]}), {state}")
     print("features: " + ", ".join(f"{k} {tuple(v)}" for k, v in info["features"].items()))
@@ -121,6 +125,14 @@ def _dataset_info(args: argparse.Namespace) -> int:
         print(f"    load families: {s['load_families']}")
         print(f"    load frequency [Hz] min/median/max: {s['load_frequency_Hz']}; "
               f"severity of faults min/median/max: {s['severity']}")
+    if not args.verify:
+        return 0
+    for problem in info["problems"]:
+        print(f"gear-env: {problem}", file=sys.stderr)
+    if info["problems"]:
+        print(f"gear-env: {len(info['problems'])} problems: rebuild the dataset", file=sys.stderr)
+        return 1
+    print("verified: every written chunk matches its checksums")
     return 0
 
 
@@ -258,9 +270,13 @@ def main(argv: list[str] | None = None) -> int:
                        "complete; until then it stays as it is")
     build.set_defaults(func=_dataset_build)
     info = dsub.add_parser("info", help="describe a dataset: sizes, balance, loads, severities, completeness",
-                           formatter_class=raw, epilog="example:\n  gear-env dataset info results/data/quick --json")
+                           formatter_class=raw, epilog="examples:\n  gear-env dataset info results/data/quick --json\n"
+                           "  gear-env dataset info results/data/quick --verify")
     info.add_argument("dataset", help="dataset folder")
     info.add_argument("--json", action="store_true", help="print JSON")
+    info.add_argument("--verify", action="store_true",
+                      help="read every chunk back against its checksums and name each damaged or missing one "
+                      "(exit status 1 if any)")
     info.set_defaults(func=_dataset_info)
     args = parser.parse_args(argv)
     try:

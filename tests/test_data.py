@@ -309,3 +309,42 @@ def test_one_build_per_folder(quick_one_worker, tmp_path, capsys):
         assert not lock.exists()
     finally:
         lock.unlink(missing_ok=True)
+
+
+def test_verify_names_every_damaged_or_missing_chunk_and_the_readers_refuse_them(quick_one_worker, tmp_path,
+                                                                                  capsys):
+    """Checksums written with each chunk: flipped bytes in a feature chunk, a deleted feature chunk, a
+    deleted labels chunk, a truncated chunk and a deleted written flag are each named by
+    ``dataset info --verify`` (exit 1), and the readers refuse the split instead of serving zeros or
+    defaults; an intact store verifies."""
+    import shutil
+
+    assert main(["dataset", "info", str(quick_one_worker), "--verify"]) == 0
+    assert "every written chunk matches its checksums" in capsys.readouterr().out
+    bad = tmp_path / "bad"
+    shutil.copytree(quick_one_worker, bad)
+
+    def chunk_file(array: str, index: int) -> Path:
+        files = sorted((bad / array / "c").glob(f"{index}/**/*" if index else "0/**/*"))
+        files = [f for f in files if f.is_file()] or [bad / array / "c" / str(index)]
+        return files[0]
+
+    flipped = chunk_file("train/features/spectrum", 0)
+    raw = bytearray(flipped.read_bytes())
+    raw[len(raw) // 2: len(raw) // 2 + 16] = bytes(b ^ 0xFF for b in raw[len(raw) // 2: len(raw) // 2 + 16])
+    flipped.write_bytes(bytes(raw))
+    chunk_file("train/features/stft", 1).unlink()
+    (bad / "validation" / "labels" / "faulty" / "c" / "0").unlink()
+    truncated = chunk_file("test/features/swvd", 0)
+    truncated.write_bytes(truncated.read_bytes()[:40])
+    (bad / "test" / "written" / "c" / "1").unlink()
+    assert main(["dataset", "info", str(bad), "--verify"]) == 1
+    err = capsys.readouterr().err
+    for expected in ("train chunk 0: features/spectrum", "train chunk 1: features/stft is damaged",
+                     "validation chunk 0: labels/faulty is damaged", "test chunk 0: features/swvd",
+                     "test chunk 1: its written flag is missing, but the manifest says complete"):
+        assert expected in err, (expected, err)
+    assert "5 problems" in err
+    for split in ("train", "validation", "test"):
+        with pytest.raises(ValueError, match=rf"the dataset is damaged: {bad}: {split} chunk"):
+            open_split(bad, split)

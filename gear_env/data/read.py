@@ -24,6 +24,10 @@ FAULT_CLASSES = ("healthy", *FAULT_KINDS)
 """Class order of the ``fault_type`` target: healthy, crack, spall, breakage, wear."""
 
 
+_VERIFIED: set[tuple[Path, str]] = set()
+"""Splits whose chunks this process has checked against their checksums."""
+
+
 class DatasetSplit:
     """One split of a built dataset, read lazily.
 
@@ -40,6 +44,16 @@ class DatasetSplit:
         if require_complete and not self.store.complete:
             raise ValueError(f"the dataset {path} is not completely built ({self.store.missing_chunks()} chunks "
                              "missing); rerun the build command to finish it, or pass require_complete=False")
+        # Each chunk read back against its checksums, once per process and split: a damaged store is refused,
+        # never served (a store built before checksums is read unverified).
+        key = (Path(path).resolve(), split)
+        if key not in _VERIFIED:
+            problems = [p for p in self.store.verify([split]) if "no checksums" not in p]
+            if problems:
+                more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+                raise ValueError("the dataset is damaged: " + "; ".join(problems[:3]) + more +
+                                 "; rebuild it (`gear-env dataset info --verify` lists every problem)")
+            _VERIFIED.add(key)
         self.name = split
         self.group = self.store.root[split]
 

@@ -22,6 +22,7 @@ a file.
 from __future__ import annotations
 
 import datetime
+import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -181,6 +182,7 @@ class Store:
                 g.create_array(f"labels/{field}", shape=(spec.size,), chunks=(cs,), dtype=kind)
             g.create_array("scenario", shape=(spec.size,), chunks=(cs,), dtype=str)
             g.create_array("written", shape=(recipe.chunks(split),), chunks=(1,), dtype=bool, fill_value=False)
+            g.create_array("checksums", shape=(recipe.chunks(split),), chunks=(1,), dtype=str)
         root.attrs["manifest"] = {
             "package": "gear-env",
             "package_version": _package_version(),
@@ -221,20 +223,62 @@ class Store:
         return min(cs, self.manifest["splits"][split] - chunk * cs)
 
     def write_chunk(self, split: str, chunk: int, data: dict[str, Any]) -> None:
-        """Write one chunk's arrays, then mark it written."""
+        """Write one chunk's arrays and their checksums, then mark it written."""
         cs = self.manifest["chunk_size"]
         sl = slice(chunk * cs, chunk * cs + len(data["scenario"]))
         g = self.root[split]
+        arrays: dict[str, np.ndarray] = {}
         for key, value in data.items():
             if key == "labels":
                 for field, kind in LABEL_FIELDS.items():
                     column = [np.nan if lab[field] is None else lab[field] for lab in value]
-                    g[f"labels/{field}"][sl] = np.asarray(column, dtype=kind)
+                    arrays[f"labels/{field}"] = np.asarray(column, dtype=kind)
             elif key == "scenario":
-                g["scenario"][sl] = np.asarray(value, dtype=str)
+                arrays["scenario"] = np.asarray(value, dtype=str)
             else:
-                g[key][sl] = value
+                arrays[key] = np.asarray(value, dtype=g[key].dtype)
+        for name, value in arrays.items():
+            g[name][sl] = value
+        g["checksums"][chunk] = json.dumps({name: _digest(value) for name, value in sorted(arrays.items())})
         g["written"][chunk] = True  # last: only now does the chunk count
+
+    def verify(self, splits: list[str] | None = None) -> list[str]:
+        """Every problem of the stored chunks, one line each (an empty list: all intact).
+
+        Each written chunk's arrays are read back and compared with the checksums written with them: a
+        damaged, truncated or deleted chunk file of any array (features, signals, labels, scenarios) is
+        named, and so is a chunk whose written flag is gone from a store the manifest calls complete.
+        """
+        problems = []
+        cs = self.manifest["chunk_size"]
+        for split in splits or list(self.manifest["splits"]):
+            g = self.root[split]
+            if "checksums" not in g:
+                problems.append(f"{self.path}: {split}: no checksums (built by a gear-env that did not write them): "
+                                "rebuild to verify")
+                continue
+            written, sums = g["written"][:], g["checksums"][:]
+            for chunk in range(written.size):
+                where = f"{self.path}: {split} chunk {chunk}"
+                if not written[chunk]:
+                    if self.complete:
+                        problems.append(f"{where}: its written flag is missing, but the manifest says complete")
+                    continue
+                try:
+                    expected = json.loads(str(sums[chunk]))
+                except ValueError:
+                    problems.append(f"{where}: its checksums are missing or unreadable")
+                    continue
+                sl = slice(chunk * cs, min((chunk + 1) * cs, self.manifest["splits"][split]))
+                for name, digest in expected.items():
+                    try:
+                        ok = _digest(np.asarray(g[name][sl])) == digest
+                    except Exception as err:  # noqa: BLE001 - whatever the codec raises, named below
+                        problems.append(f"{where}: {name} cannot be read ({type(err).__name__}: {err})")
+                        continue
+                    if not ok:
+                        problems.append(f"{where}: {name} is damaged (its checksum differs)")
+        return problems
 
 
     def missing_chunks(self) -> dict[str, int]:
@@ -254,6 +298,16 @@ class Store:
     @property
     def complete(self) -> bool:
         return bool(self.manifest["complete"])
+
+
+def _digest(value: np.ndarray) -> str:
+    """SHA-256 of an array's values (strings joined by NUL), as stored."""
+    h = hashlib.sha256()
+    if value.dtype.kind in "UOT":  # fixed-width, object or numpy 2 variable-width strings
+        h.update("\0".join(str(v) for v in value.tolist()).encode())
+    else:
+        h.update(np.ascontiguousarray(value).tobytes())
+    return h.hexdigest()
 
 
 def staging_path(path: Path) -> Path:
