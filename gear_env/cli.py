@@ -175,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
         prog="gear-env",
         description="Gearbox vibration under non-stationary load (Chaari et al. 2012 model).",
     )
+    from gear_env import __version__
+
+    parser.add_argument("--version", action="version", version=f"gear-env {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     rep = sub.add_parser(
         "reproduce",

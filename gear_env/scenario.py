@@ -219,6 +219,13 @@ class Scenario(Serializable):
                 f"{self.solver.max_mode_Hz:g} Hz, the mode the exact solver's grid is built for: raise max_mode_Hz "
                 f"(the grid then runs at {EXACT_GRID_PER_MODE} x it or more)"
             )
+        if self.solver.method == "newmark" and self.steps_per_sample > MAX_NEWMARK_STEPS_PER_SAMPLE:
+            raise ValueError(
+                f"Scenario.solver: Newmark would take {self.steps_per_sample} steps per output sample (the gear "
+                f"stage's highest mode at {_top_mode_Hz(self.transmission.gearbox):.0f} Hz with max_frequency_error = "
+                f"{self.solver.max_frequency_error!r} at {self.sensor.sample_rate_Hz:g} Hz); at most "
+                f"{MAX_NEWMARK_STEPS_PER_SAMPLE}: raise max_frequency_error, or use method = 'exact'"
+            )
         if self.sensor.path.resonances:
             fs, factor = self.sensor.sample_rate_Hz, self.steps_per_sample
             needed = (_filter_span(factor, fs) + self.sensor.path.lead_samples(fs) * factor) / (fs * factor)
@@ -302,6 +309,8 @@ class Scenario(Serializable):
     @classmethod
     def from_json(cls, text: str) -> Scenario:
         """Parse ``to_json`` output; malformed JSON or fields raise ``ValueError``."""
+        if not isinstance(text, str | bytes):
+            raise ValueError(f"scenario JSON = {text!r} must be a str (Scenario.to_json output)")
         try:
             data = json.loads(text)
         except json.JSONDecodeError as err:
@@ -335,6 +344,11 @@ def _top_mode_Hz(gb: Gearbox) -> float:
 def _filter_span(factor: int, sample_rate_Hz: float) -> int:
     """The anti-alias filters' span in internal samples (a Decimator built once per grid, not per scenario)."""
     return Decimator(factor, sample_rate_Hz, 10**9, 2).span
+
+
+MAX_NEWMARK_STEPS_PER_SAMPLE = 4096
+"""Newmark steps per output sample above which a scenario is refused: its run would take hours (the
+defaults need 64-92 over the realistic preset)."""
 
 
 @functools.lru_cache(maxsize=64)

@@ -213,6 +213,11 @@ def simulate_batch(scenarios: Sequence[Scenario], block_steps: int | None = None
         block_steps: internal steps per block (default: about 2**22 values
             per array across the batch).
     """
+    if isinstance(scenarios, Scenario) or not isinstance(scenarios, Sequence | list | tuple):
+        raise ValueError(f"scenarios = {scenarios!r} must be a sequence of Scenario (simulate() takes one)")
+    if block_steps is not None and (isinstance(block_steps, bool) or not isinstance(block_steps, int)
+                                    or block_steps < 1):
+        raise ValueError(f"block_steps = {block_steps!r} must be None or an integer >= 1")
     scenarios = list(scenarios)
     if not scenarios:
         raise ValueError("scenarios is empty: nothing to simulate")
