@@ -2,7 +2,7 @@
 
 import pytest
 
-from gear_env import Gearbox, Scenario, SolverSettings, ToothSpall, Transmission, Wear, simulate_batch
+from gear_env import Gearbox, Scenario, SolverSettings, Transmission, Wear, simulate_batch
 from gear_env.cli import main
 
 CASES = [
@@ -17,8 +17,6 @@ CASES = [
         block1_mass_kg=1e-30))), r"highest eigenfrequency at \d+ Hz .* above SolverSettings.max_mode_Hz"),
     ("wear that leaves no mesh", lambda: Wear(severity=1.0),
      r"Wear.severity = 1.0 is outside the allowed range \[0, 1\)"),
-    ("a spall past the contact path", lambda: ToothSpall(position=0.9, width=0.5),
-     r"ToothSpall.position = 0.9 \+- width / 2 = 0.25 runs past the contact path \[0, 1\]"),
     ("no scenarios at all", lambda: simulate_batch(None), r"scenarios = None must be a sequence of Scenario"),
     ("one scenario, not a sequence", lambda: simulate_batch(Scenario(duration_s=0.01)),
      r"must be a sequence of Scenario \(simulate\(\) takes one\)"),

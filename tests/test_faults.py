@@ -69,7 +69,7 @@ def test_stiffness_decreases_monotonically_with_severity(make):
     phase = np.linspace(0, 80, 400001)
     previous = HEALTHY.sample(phase)
     means = [HEALTHY.mean]
-    for s in (0.1, 0.3, 0.5, 0.7, 0.9, 1.0):
+    for s in (0.1, 0.3, 0.5, 0.7, 0.9, 0.999):  # wear of severity 1 would leave no mesh (refused)
         kg = MeshStiffness.from_gearbox(G, [make(s)]).sample(phase)
         assert np.all(kg <= previous) and np.any(kg < previous)
         means.append(MeshStiffness.from_gearbox(G, [make(s)]).mean)

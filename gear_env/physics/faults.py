@@ -136,9 +136,6 @@ class ToothSpall(_ToothFault):
         super().__post_init__()
         check_range("ToothSpall", "position", self.position, 0.0, 1.0)
         check_range("ToothSpall", "width", self.width, 0.0, 1.0, low_open=True)
-        if self.position - 0.5 * self.width < -1e-12 or self.position + 0.5 * self.width > 1.0 + 1e-12:
-            raise ValueError(f"ToothSpall.position = {self.position!r} +- width / 2 = {0.5 * self.width!r} runs past "
-                             "the contact path [0, 1]: keep position - width / 2 >= 0 and position + width / 2 <= 1")
 
     def apply(self, breaks: np.ndarray, values: np.ndarray):
         length = breaks[-1] - breaks[0]
