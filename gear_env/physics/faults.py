@@ -125,7 +125,8 @@ class ToothSpall(_ToothFault):
         wheel, tooth: where (see ``ToothCrack``).
         severity: fraction of the tooth's stiffness lost inside the spall [-], in [0, 1].
         position: centre of the spall on the contact path [-], 0 engagement, 1 disengagement.
-        width: extent of the spall along the contact path [-], in (0, 1].
+        width: extent of the spall along the contact path [-], in (0, 1]; a spall reaching past an end of
+            the path is cut there (the sampler draws position and width independently).
     """
 
     kind: ClassVar[str] = "spall"
