@@ -255,3 +255,36 @@ def test_bad_active_configuration():
         gym.make("gear_env:GearActiveDiagnosis-v0", window_cost=-0.5)
     with pytest.raises(ValueError, match=r"num_envs = 0 must be an integer >= 1"):
         gym.make_vec("gear_env:GearDiagnosis-v0", num_envs=0, vectorization_mode="vector_entry_point")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("options,match", [
+    ({"sampler": {"channels": ("y1", "y2")}}, r"channels = \('y1', 'y2'\) would change the observation space"),
+    ({"sampler": {"sample_rate_Hz": 25000.0}}, r"sample_rate_Hz = 25000.0 differs from the env's 20000.0 Hz"),
+    ({"sampler": {"channel": "y2"}}, r"unknown ScenarioSampler fields \['channel'\]"),
+    ({"sampler": "y2"}, r"reset options\['sampler'\] = 'y2' must be a dict"),
+    ({"scenario": "s"}, r"reset options\['scenario'\] = 's' must be a Scenario"),
+    ({"window": 2}, r"reset options: unknown key 'window'; allowed: 'sampler'"),
+    ([("sampler", {})], r"reset options = .* must be a dict"),
+])
+def test_reset_options_that_would_leave_the_observation_space_are_refused(env_id, options, match):
+    """Both envs take the same reset options and refuse what would put observations outside the space
+    (another channel count, another rate) or is malformed; a four-channel scenario is refused, and an
+    option that keeps the space is served."""
+    from gear_env import Scenario, Sensor
+
+    env = make(env_id, observation="spectrum")
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+    with pytest.raises(ValueError, match=r"channels = \('x1', 'y1', 'x2', 'y2'\) would change the observation"):
+        env.reset(seed=0, options={"scenario": Scenario(sensor=Sensor(channels=("x1", "y1", "x2", "y2")),
+                                                        duration_s=1.0)})
+    obs, _ = env.reset(seed=0, options={"sampler": {"fault_probability": 1.0}})
+    assert env.observation_space.contains(obs)
+
+
+def test_replay_mode_takes_no_reset_options(quick_dataset):
+    env = gym.make("gear_env:GearDiagnosis-v0", observation="spectrum", dataset=str(quick_dataset))
+    with pytest.raises(ValueError, match=r"replay mode serves the dataset's stored episodes and takes no options"):
+        env.reset(seed=0, options={"sampler": {"fault_probability": 1.0}})
+    env.reset(seed=0)

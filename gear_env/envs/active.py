@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -127,13 +126,7 @@ class GearActiveDiagnosisEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        sampler = self.diagnosis.sampler
-        for key in options or {}:
-            if key != "sampler":
-                raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler'")
-        if options and "sampler" in options:
-            sampler = replace(sampler, **options["sampler"])
-        scenario = replace(sampler.sample(self.np_random), duration_s=self.max_windows * self.diagnosis.window_s)
+        (scenario,) = self.diagnosis.scenarios(options, [self.np_random], self.max_windows * self.diagnosis.window_s)
         self._record = simulate(scenario)
         self._seen = [self._window(0, 0)]
         self._next = 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,7 @@ from gymnasium import spaces
 from gear_env.data.read import FAULT_CLASSES, DatasetSplit
 from gear_env.envs.observation import OBSERVATION_KINDS, Observer
 from gear_env.sampler import ScenarioSampler
+from gear_env.scenario import Scenario
 from gear_env.serialize import from_dict
 
 __all__ = ["Diagnosis", "class_of", "default_costs", "fresh"]
@@ -89,6 +91,56 @@ class Diagnosis:
 
     def reward(self, truth: int, action: int) -> float:
         return -float(self.costs[truth, action])
+
+    def scenarios(self, options: dict | None, rngs: list[np.random.Generator], duration_s: float) -> list:
+        """One scenario per generator for ``reset(options=...)``, checked against the observation space.
+
+        Options: ``"sampler"`` (ScenarioSampler fields to change for this episode) or ``"scenario"`` (a
+        Scenario to run). The recorded channels and the sample rate set the observation space, and the
+        episode needs ``duration_s`` of signal: an option that would change them is refused (make another
+        env instead). Replay mode serves stored episodes and takes no options.
+        """
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options = {options!r} must be a dict")
+        for key in options:
+            if key not in ("sampler", "scenario"):
+                raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler' (dict of ScenarioSampler "
+                                 "fields to change), 'scenario' (a Scenario to run)")
+        if self.replay is not None and options:
+            raise ValueError(f"reset options = {options!r}: replay mode serves the dataset's stored episodes and "
+                             "takes no options (make an env without dataset= to simulate)")
+        if "scenario" in options:
+            s = options["scenario"]
+            if not isinstance(s, Scenario):
+                raise ValueError(f"reset options['scenario'] = {s!r} must be a Scenario")
+            self._check(s.sensor.channels, s.sensor.sample_rate_Hz, s.duration_s, duration_s, "['scenario']")
+            return [s] * len(rngs)
+        sampler = self.sampler
+        if "sampler" in options:
+            if not isinstance(options["sampler"], dict):
+                raise ValueError(f"reset options['sampler'] = {options['sampler']!r} must be a dict of "
+                                 "ScenarioSampler fields")
+            unknown = set(options["sampler"]) - {f.name for f in fields(ScenarioSampler)}
+            if unknown:
+                raise ValueError(f"reset options['sampler']: unknown ScenarioSampler fields {sorted(unknown)}")
+            sampler = replace(self.sampler, **options["sampler"])
+            self._check(sampler.channels, sampler.sample_rate_Hz, sampler.duration_s, self.window_s, "['sampler']")
+        return [replace(sampler.sample(rng), duration_s=duration_s) for rng in rngs]
+
+    def _check(self, channels, rate_Hz: float, available_s: float, needed_s: float, where: str) -> None:
+        env = self.sampler
+        if len(channels) != len(env.channels):
+            raise ValueError(f"reset options{where}: channels = {tuple(channels)!r} would change the observation "
+                             f"space, made for {len(env.channels)} channel(s) {tuple(env.channels)!r}; make an env "
+                             "with those channels")
+        if rate_Hz != env.sample_rate_Hz:
+            raise ValueError(f"reset options{where}: sample_rate_Hz = {rate_Hz!r} differs from the env's "
+                             f"{env.sample_rate_Hz!r} Hz, for which its observations are computed; make an env at "
+                             "that rate")
+        if available_s < needed_s - 1e-12:
+            raise ValueError(f"reset options{where}: duration_s = {available_s!r} is shorter than the episode's "
+                             f"{needed_s!r} s")
 
 
 def fresh(observation: Any) -> Any:

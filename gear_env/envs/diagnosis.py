@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -31,23 +30,11 @@ __all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
 
 def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | None) -> list[dict[str, Any]]:
     """Draw one episode per generator: simulated in one batch, or replayed from the dataset."""
-    options = options or {}
-    for key in options:
-        if key not in ("sampler", "scenario"):
-            raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler' (dict of ScenarioSampler "
-                             "fields to change), 'scenario' (a Scenario to run)")
     if diag.replay is not None:
+        diag.scenarios(options, rngs, diag.window_s)  # validates: replay takes no options
         picks = [int(rng.integers(len(diag.replay))) for rng in rngs]
         return [diag.replay.episode(i, _base_info) for i in picks]
-    if "scenario" in options:
-        if not isinstance(options["scenario"], Scenario):
-            raise ValueError(f"reset options['scenario'] = {options['scenario']!r} must be a Scenario")
-        scenarios = [options["scenario"]] * len(rngs)
-    else:
-        sampler = diag.sampler
-        if "sampler" in options:
-            sampler = replace(sampler, **options["sampler"])
-        scenarios = [sampler.sample(rng) for rng in rngs]
+    scenarios = diag.scenarios(options, rngs, diag.window_s)
     responses = simulate_batch(scenarios)
     windows = np.stack([r.acceleration[:, : diag.n] for r in responses])
     tachos = [window_tacho(r.tacho_times_s, 0.0, diag.window_s) for r in responses]
