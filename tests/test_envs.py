@@ -132,9 +132,16 @@ def test_replay_mode_serves_stored_episodes_and_passes_the_checkers(quick_datase
         gym_check_env(env)
         sb3_check_env(env, warn=True)
     obs, info = env.reset(seed=3)
-    # The replayed observation equals the one computed from the stored scenario re-simulated.
-    from gear_env import Scenario
+    # The episode is the stored sample the seed's first draw picks, and nothing else draws from it.
+    from gymnasium.utils import seeding
 
+    from gear_env import Scenario
+    from gear_env.data import open_split
+
+    split = open_split(quick_dataset, "train")
+    pick = int(seeding.np_random(3)[0].integers(len(split)))
+    assert info["scenario_json"] == split.scenario(pick).to_json(indent=None)
+    # The replayed observation equals the one computed from the stored scenario re-simulated.
     live = gym.make("gear_env:GearDiagnosis-v0", observation="stft", sampler=FAST)
     live_obs, _ = live.reset(seed=0, options={"scenario": Scenario.from_json(info["scenario_json"])})
     np.testing.assert_array_equal(obs, live_obs)

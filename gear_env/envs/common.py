@@ -100,16 +100,7 @@ class Diagnosis:
         episode needs ``duration_s`` of signal: an option that would change them is refused (make another
         env instead). Replay mode serves stored episodes and takes no options.
         """
-        options = {} if options is None else options
-        if not isinstance(options, dict):
-            raise ValueError(f"reset options = {options!r} must be a dict")
-        for key in options:
-            if key not in ("sampler", "scenario"):
-                raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler' (dict of ScenarioSampler "
-                                 "fields to change), 'scenario' (a Scenario to run)")
-        if self.replay is not None and options:
-            raise ValueError(f"reset options = {options!r}: replay mode serves the dataset's stored episodes and "
-                             "takes no options (make an env without dataset= to simulate)")
+        options = self.check_options(options)
         if "scenario" in options:
             s = options["scenario"]
             if not isinstance(s, Scenario):
@@ -127,6 +118,20 @@ class Diagnosis:
             sampler = replace(self.sampler, **options["sampler"])
             self._check(sampler.channels, sampler.sample_rate_Hz, sampler.duration_s, self.window_s, "['sampler']")
         return [replace(sampler.sample(rng), duration_s=duration_s) for rng in rngs]
+
+    def check_options(self, options: dict | None) -> dict:
+        """``options`` (None: none) if its keys are known and the mode takes them (replay takes none)."""
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options = {options!r} must be a dict")
+        for key in options:
+            if key not in ("sampler", "scenario"):
+                raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler' (dict of ScenarioSampler "
+                                 "fields to change), 'scenario' (a Scenario to run)")
+        if self.replay is not None and options:
+            raise ValueError(f"reset options = {options!r}: replay mode serves the dataset's stored episodes and "
+                             "takes no options (make an env without dataset= to simulate)")
+        return options
 
     def _check(self, channels, rate_Hz: float, available_s: float, needed_s: float, where: str) -> None:
         env = self.sampler

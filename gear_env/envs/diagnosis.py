@@ -31,7 +31,7 @@ __all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
 def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | None) -> list[dict[str, Any]]:
     """Draw one episode per generator: simulated in one batch, or replayed from the dataset."""
     if diag.replay is not None:
-        diag.scenarios(options, rngs, diag.window_s)  # validates: replay takes no options
+        diag.check_options(options)  # replay takes none
         picks = [int(rng.integers(len(diag.replay))) for rng in rngs]
         return [diag.replay.episode(i, _base_info) for i in picks]
     scenarios = diag.scenarios(options, rngs, diag.window_s)
