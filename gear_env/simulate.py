@@ -57,7 +57,8 @@ class Response:
         internal_rate_Hz: the integration rate [Hz].
         mesh_force_N: (n,) the mesh force along the line of action at the sample times [N]: the contact
             law's with ``SolverSettings.contact``, else the linear mesh's Kg (delta - e) + c_m (delta' - e'),
-            which pulls where it is negative. Newmark only (the exact solver does not form it): None there.
+            which pulls where it is negative. Newmark with the quasi-static motor only (the exact solver and the
+            coupled mode do not form it): None there.
     """
 
     scenario: Scenario
@@ -381,7 +382,7 @@ def _run_newmark(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | 
         else:
             nodes = np.concatenate([last_node[:, None], node_phase, drive_state[:, 1:2] + drive.phase0[:, None]], 1)
             kp, gp = contact.inputs(0.5 * (nodes[:, 1:] + nodes[:, :-1]), node_phase)
-            te_force, err = kg, np.stack([te, te_rate], axis=-1)
+            te_force, err = np.empty((nb, 0)), np.stack([te, te_rate], axis=-1)  # the law takes e and e' apart
         last_node = node_phase[:, -1]
         out = np.empty((nb, e - s, rows.shape[1] + 1))
         newmark_batch(lam, c, u, g, cm, rows, settings.beta, settings.gamma, tl.dt, kg, tm, te_force,

@@ -250,8 +250,9 @@ class Store:
         named, and so is a chunk whose written flag is gone from a store the manifest calls complete.
         """
         problems = []
-        cs = self.manifest["chunk_size"]
-        for split in splits or list(self.manifest["splits"]):
+        manifest = self.manifest  # parsed once: each access reads the store's attributes
+        cs, complete = manifest["chunk_size"], manifest["complete"]
+        for split in splits or list(manifest["splits"]):
             g = self.root[split]
             if "checksums" not in g:
                 problems.append(f"{self.path}: {split}: no checksums (built by a gear-env that did not write them): "
@@ -261,7 +262,7 @@ class Store:
             for chunk in range(written.size):
                 where = f"{self.path}: {split} chunk {chunk}"
                 if not written[chunk]:
-                    if self.complete:
+                    if complete:
                         problems.append(f"{where}: its written flag is missing, but the manifest says complete")
                     continue
                 try:
@@ -269,7 +270,7 @@ class Store:
                 except ValueError:
                     problems.append(f"{where}: its checksums are missing or unreadable")
                     continue
-                sl = slice(chunk * cs, min((chunk + 1) * cs, self.manifest["splits"][split]))
+                sl = slice(chunk * cs, min((chunk + 1) * cs, manifest["splits"][split]))
                 for name, digest in expected.items():
                     try:
                         ok = _digest(np.asarray(g[name][sl])) == digest

@@ -117,7 +117,9 @@ class Diagnosis:
                 raise ValueError(f"reset options['sampler']: unknown ScenarioSampler fields {sorted(unknown)}")
             sampler = replace(self.sampler, **options["sampler"])
             self._check(sampler.channels, sampler.sample_rate_Hz, sampler.duration_s, self.window_s, "['sampler']")
-        return [replace(sampler.sample(rng), duration_s=duration_s) for rng in rngs]
+        drawn = [sampler.sample(rng) for rng in rngs]
+        # The active env records more than one window: only then is the scenario rebuilt (and re-checked).
+        return drawn if duration_s == sampler.duration_s else [replace(s, duration_s=duration_s) for s in drawn]
 
     def check_options(self, options: dict | None) -> dict:
         """``options`` (None: none) if its keys are known and the mode takes them (replay takes none)."""
