@@ -42,7 +42,7 @@ from gear_env.physics.params import Gearbox
 from gear_env.realism import Realism
 
 BETA, GAMMA, TORQUE = 0.25, 0.5, 20.0
-NEWMARK = SolverSettings(method="newmark")
+NEWMARK = SolverSettings(method="newmark", contact=False)
 TARGETS = {"single": 10e6, "batch": 30e6, "speedup": 200.0, "fault_noise": 1.5}
 
 

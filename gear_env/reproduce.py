@@ -134,9 +134,10 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     tr = Transmission()
     motor = tr.motor
-    # Whole load periods (15 Hz), so that means over the signal are cycle means. The paper's integrator.
+    # Whole load periods (15 Hz), so that means over the signal are cycle means. The paper's integrator and
+    # linear mesh.
     duration = 0.2 if quick else 1.0
-    newmark = SolverSettings(method="newmark")
+    newmark = SolverSettings(method="newmark", contact=False)
     sawtooth = Scenario(transmission=tr, load=SawtoothLoad(), duration_s=duration, solver=newmark)
     constant = Scenario(transmission=tr, load=ConstantLoad(20.5), duration_s=duration, solver=newmark)
     resp_const, resp_saw = simulate_batch([constant, sawtooth])

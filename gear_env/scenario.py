@@ -84,11 +84,15 @@ class SolverSettings(Serializable):
             scenario of a batch shares it. 16 kHz keeps the grid at 4 x a 20 kHz
             sensor; the realistic preset's gear stages reach 8.4 kHz around the
             paper's, stages from design data (lighter gears) more.
-        contact: ``False`` (the default): the paper's linear mesh force Kg (delta - e) + c_m (delta' - e'),
-            which pulls the teeth together wherever it is negative and lets a broken tooth's gears turn
-            through each other. ``True``: teeth only push, and pairs off their path touch once the load
-            closes their gap (loss of contact and extended contact, see ``physics.contact``); Newmark only
-            (the exact solver's mesh is linear), quasi-static motor only.
+        contact: ``True`` (the default): teeth only push, and pairs off their path touch once the load
+            closes their gap (loss of contact and extended contact, see ``physics.contact``); quasi-static
+            motor only. ``False``: the paper's linear mesh force Kg (delta - e) + c_m (delta' - e'), which
+            pulls the teeth together wherever it is negative and lets a broken tooth's gears turn through
+            each other (what ``gear-env reproduce`` integrates, and the coupled motor model's only mesh).
+            The exact solver propagates the contact law between contact events located within a step
+            (``physics.exact_contact``; it needs mass damping > 0), within 0.06 % RMS of converged Newmark
+            for a healthy stage, at 1.5-3 x the linear mesh's cost; Newmark applies it implicitly at every
+            step.
     """
 
     method: Method = "exact"
@@ -98,14 +102,11 @@ class SolverSettings(Serializable):
     warmup_s: float = 0.1
     start: Start = "auto"
     max_mode_Hz: float = 16000.0
-    contact: bool = False
+    contact: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.contact, bool):
             raise ValueError(f"SolverSettings.contact = {self.contact!r} must be True or False")
-        if self.contact and self.method != "newmark":
-            raise ValueError(f"SolverSettings.contact = True needs method = 'newmark', not {self.method!r} (the exact "
-                             "solver integrates the linear mesh)")
         if self.method not in get_args(Method):
             raise ValueError(f"SolverSettings.method = {self.method!r} must be one of {get_args(Method)}")
         check_newmark_parameters(self.beta, self.gamma)
@@ -201,12 +202,13 @@ class Scenario(Serializable):
             raise ValueError(f"Scenario.load_side = {self.load_side!r} must be one of {get_args(LoadSide)}")
         if self.motor_model not in get_args(MotorModel):
             raise ValueError(f"Scenario.motor_model = {self.motor_model!r} must be one of {get_args(MotorModel)}")
-        if self.motor_model == "coupled" and self.solver.method != "newmark":
-            raise ValueError("Scenario.motor_model = 'coupled' needs solver = SolverSettings(method='newmark'): the "
-                             "exact solver takes the quasi-static motor only")
-        if self.motor_model == "coupled" and (self.solver.contact or self.solver.start == "steady"):
+        if self.motor_model == "coupled" and (self.solver.method != "newmark" or self.solver.contact):
+            raise ValueError("Scenario.motor_model = 'coupled' needs solver = SolverSettings(method='newmark', "
+                             "contact=False): the exact solver takes the quasi-static motor only, and the coupled "
+                             "mode integrates the linear mesh")
+        if self.motor_model == "coupled" and self.solver.start == "steady":
             raise ValueError("Scenario.motor_model = 'coupled' integrates the linear mesh from its quasi-static start: "
-                             "it takes SolverSettings.contact = False and start = 'auto' or 'static'")
+                             "it takes SolverSettings.start = 'auto' or 'static'")
         if self.num_samples < 2:
             raise ValueError(
                 f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "
@@ -218,6 +220,12 @@ class Scenario(Serializable):
                 f"{_top_mode_Hz(self.transmission.gearbox):.0f} Hz (Kg = Kgmax), above SolverSettings.max_mode_Hz = "
                 f"{self.solver.max_mode_Hz:g} Hz, the mode the exact solver's grid is built for: raise max_mode_Hz "
                 f"(the grid then runs at {EXACT_GRID_PER_MODE} x it or more)"
+            )
+        if self.solver.method == "exact" and self.solver.contact and self.transmission.gearbox.mass_damping_per_s <= 0:
+            raise ValueError(
+                f"Scenario.transmission.gearbox.mass_damping_per_s = {self.transmission.gearbox.mass_damping_per_s!r}: "
+                "the exact solver's contact law needs it > 0 (with the teeth apart and no mass damping the gears' "
+                "relative rotation has no eigenbasis); give it a small value or use method = 'newmark'"
             )
         if self.solver.method == "newmark" and self.steps_per_sample > MAX_NEWMARK_STEPS_PER_SAMPLE:
             raise ValueError(

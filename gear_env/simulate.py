@@ -28,6 +28,7 @@ from gear_env.physics.drive import drive_batch, drive_phases, edge_batch, start_
 from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.errors import error_at, error_tables, transmission_error
 from gear_env.physics.exact import ExactSystems
+from gear_env.physics.exact_contact import ContactSystems
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.physics.newmark import newmark_batch
@@ -399,7 +400,8 @@ def _contact_tables(scenarios: Sequence[Scenario]) -> ContactTables:
 
 
 def _steady_modal(drive: _Drive, first: dict[str, np.ndarray]) -> np.ndarray:
-    """(B, 2, 8) modal displacement and velocity of the linear mesh's periodic state at index 0."""
+    """(B, 2, 8) modal displacement and velocity of the periodic state at index 0: the linear mesh's, or with
+    ``SolverSettings.contact`` the contact law's (from the exact propagator's)."""
     scenarios = drive.scenarios
     gearboxes = [s.transmission.gearbox for s in scenarios]
     rows = np.stack([ModalForm.from_gearbox(gb).bearing_rows for gb in gearboxes])
@@ -409,7 +411,8 @@ def _steady_modal(drive: _Drive, first: dict[str, np.ndarray]) -> np.ndarray:
     out = np.empty((len(scenarios), 2, rows.shape[2]))
     for b, s in enumerate(scenarios):
         _steady(systems, drive, b, s, start[b], first["torque"][b, 0], state)
-        out[b] = systems.modal_state(b, state)
+        out[b] = (_steady_contact(systems, drive, b, s, start[b], first["torque"][b, 0], state) if s.solver.contact
+                  else systems.modal_state(b, state))
     return out
 
 
@@ -452,16 +455,71 @@ def _run_coupled(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | 
     return np.concatenate(outputs, axis=-1), {"load": drive.outputs()["load"]} | signals
 
 
-def _steady(systems: ExactSystems, drive: _Drive, b: int, s: Scenario, phase0: float, torque: float, state) -> None:
-    """Scenario b's periodic state at its starting speed, torque and phase (``SolverSettings.start``)."""
+def _period_nodes(drive: _Drive, b: int, s: Scenario, phase0: float) -> tuple[np.ndarray, float]:
+    """Phases over one period of scenario b's Kg and manufacturing errors from phase0, about one internal
+    step apart at its starting speed, and that step [s]."""
     gb = s.transmission.gearbox
     period = drive.meshes[b].period
     if s.errors is not None:  # the errors repeat with the revolutions of both wheels
         period = math.lcm(period, gb.pinion_teeth, gb.wheel_teeth)
     rate = gb.pinion_teeth * drive.speed[b, 0] / 60.0  # mesh cycles per second at index 0
     n = max(1, math.ceil(period / (rate * drive.timeline.dt)))
-    phase = phase0 + np.arange(n + 1) * (period / n)
-    systems.periodic_state(b, phase, period / (n * rate), torque, drive.error(phase, b), state)
+    return phase0 + np.arange(n + 1) * (period / n), period / (n * rate)
+
+
+def _steady(systems: ExactSystems, drive: _Drive, b: int, s: Scenario, phase0: float, torque: float, state) -> None:
+    """Scenario b's periodic state at its starting speed, torque and phase (``SolverSettings.start``)."""
+    phase, h = _period_nodes(drive, b, s, phase0)
+    systems.periodic_state(b, phase, h, torque, drive.error(phase, b), state)
+
+
+STEADY_CONTACT_ITERATIONS = 8
+"""Most periods propagated to find the contact law's periodic state (``_steady_contact``)."""
+
+STEADY_CONTACT_TOLERANCE = 1e-3
+"""Change of the state over a period, relative to the state, at which the periodic state is taken as found."""
+
+
+def _steady_contact(linear: ExactSystems, drive: _Drive, b: int, s: Scenario, phase0: float, torque: float,
+                    state) -> np.ndarray:
+    """(2, 8) modal displacement and velocity of the contact law's periodic state from the linear mesh's in
+    ``state`` (``linear.periodic_state``).
+
+    The contact law's map over a period, P, is piecewise linear; its fixed point x = P(x) is found by
+    quasi-Newton steps x <- x + (I - Phi)^-1 (P(x) - x) with Phi the linear mesh's map (``monodromy``), exact
+    in one step where no contact event happens and contracting where the events change Phi little. Each
+    step propagates one period; the iteration stops at STEADY_CONTACT_TOLERANCE, after
+    STEADY_CONTACT_ITERATIONS periods, or at the first step that does not shrink the residual, keeping the
+    best state (a rattling broken tooth may have no single periodic state).
+    """
+    phase, h = _period_nodes(drive, b, s, phase0)
+    error = drive.error(phase, b)
+    gb = s.transmission.gearbox
+    basis, vecs, inv = linear.basis_map(b, state)
+    phi = (vecs @ linear.monodromy(b, phase, h, state) @ inv).real  # over [y, y']
+    step = np.linalg.inv(np.eye(phi.shape[0]) - phi)
+    n = basis.shape[1]
+    sub = ContactSystems([gb], [[s.fault] if s.fault else []], np.zeros((1, 1, basis.shape[0])), h)
+    modal = linear.modal_state(b, state)
+
+    def residual(x: np.ndarray) -> np.ndarray:  # P(x) - x: one period's propagation
+        sub_state = sub.start((basis @ x[:n])[None], (basis @ x[n:])[None], phase[:1], error[:1])
+        sub.propagate(np.full(phase.size - 1, h), phase[None], np.full((1, phase.size), torque), error[None],
+                      sub_state)
+        end = sub.modal_state(0, sub_state)
+        return np.concatenate([basis.T @ end[0], basis.T @ end[1]]) - x
+
+    x = np.concatenate([basis.T @ modal[0], basis.T @ modal[1]])
+    r = residual(x)
+    for _ in range(STEADY_CONTACT_ITERATIONS - 1):
+        if np.linalg.norm(r) <= STEADY_CONTACT_TOLERANCE * np.linalg.norm(x):
+            break
+        x_new = x + step @ r
+        r_new = residual(x_new)
+        if np.linalg.norm(r_new) >= np.linalg.norm(r):
+            break  # not contracting here (impacts): keep the best state found
+        x, r = x_new, r_new
+    return np.stack([basis @ x[:n], basis @ x[n:]])
 
 
 def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
@@ -481,18 +539,32 @@ def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
     if scenarios[0].solver.start in ("steady", "auto"):
         for b, s in enumerate(scenarios):
             _steady(systems, drive, b, s, start[b], torque[b, 0], state)
+    if scenarios[0].solver.contact:
+        steady = scenarios[0].solver.start in ("steady", "auto")
+        modal = np.stack([_steady_contact(systems, drive, b, s, start[b], torque[b, 0], state) if steady
+                          else systems.modal_state(b, state) for b, s in enumerate(scenarios)])
+        systems = ContactSystems(gearboxes, [[s.fault] if s.fault else [] for s in scenarios], rows, tl.dt)
+        state = systems.start(modal[:, 0], modal[:, 1], start, drive.error(start[:, None])[:, 0])
+        propagate = systems.propagate
+    else:
+        propagate = lambda *args: (systems.propagate(*args), None)  # noqa: E731
     # Nodes t_0, then the cell edges t_{i + 1/2}: the velocity jump over the cell around index i is dt times
     # the cell's mean acceleration, what the decimator expects. First the half step to t_{1/2}.
     half = lambda x: np.stack([x[:, 0], 0.5 * (x[:, 0] + x[:, 1])], axis=1)  # noqa: E731
     p = half(edges) + drive.phase0[:, None]
-    systems.propagate(np.array([0.5 * tl.dt]), p, half(torque), drive.error(p), state)
+    propagate(np.array([0.5 * tl.dt]), p, half(torque), drive.error(p), state)
     decimator = tl.decimator()
     outputs = [decimator.push(np.zeros((nb, mix.shape[1], 1)))]  # index 0: in the discarded warm-up
-    phase = np.empty((nb, tl.count))
+    phase, force = np.empty((nb, tl.count)), []
     for s, e in _blocks(tl.size, nb, block_steps):
         p, tm = np.empty((nb, e - s + 1)), np.empty((nb, e - s + 1))
         edge_batch(drive.speed, drive.torque, tl.factor, drive.half_dt_rate, drive.phase0, s, e - s, tl.first_output,
                    edges, p, tm, phase)
-        acc = systems.propagate(np.full(e - s, tl.dt), p, tm, drive.error(p), state)
+        acc, f = propagate(np.full(e - s, tl.dt), p, tm, drive.error(p), state)
         outputs.append(decimator.push(np.swapaxes(acc, 1, 2)))
-    return np.concatenate(outputs, axis=-1), drive.outputs() | {"phase": phase}
+        if f is not None:  # the force at the cell edge half a step after each output sample
+            force.append(_output_phase(f, np.arange(s, e), tl))
+    signals = drive.outputs() | {"phase": phase}
+    if force:
+        signals["mesh_force"] = np.concatenate(force, axis=-1)
+    return np.concatenate(outputs, axis=-1), signals

@@ -8,7 +8,17 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gear_env import ConstantLoad, Gearbox, GearDesign, Scenario, Sensor, SolverSettings, ToothBreakage, simulate
+from gear_env import (
+    ConstantLoad,
+    Gearbox,
+    GearDesign,
+    Scenario,
+    Sensor,
+    SolverSettings,
+    ToothBreakage,
+    Transmission,
+    simulate,
+)
 from gear_env.physics.contact import (
     GAP_POINTS,
     SLOTS,
@@ -27,6 +37,7 @@ from gear_env.physics.dynamics import (
     mesh_vector,
     torque_direction,
 )
+from gear_env.physics.exact_contact import ContactSystems
 from gear_env.physics.newmark import newmark_batch
 
 PAPER = Gearbox()
@@ -166,14 +177,9 @@ def _ode(t, y, minv, e, torque, c0, kbar, v, cm, rate, phase0, breaks, cum, valu
     return np.concatenate((qd, minv @ (e * torque - c0 @ qd - kbar @ q - v * f))), f
 
 
-def test_newmark_with_contact_matches_solve_ivp_across_a_broken_tooth():
-    """Second route: M q'' + (alpha M + beta Kbar) q' + Kbar q + v F = e T in physical coordinates with
-    solve_ivp (DOP853, rtol 1e-8, steps of at most 0.5 us), F the contact law with each pair's stiffness and
-    gap at the running phase. Over the broken tooth's passage (3 mesh cycles) the bearing accelerations agree
-    to 2e-3 RMS (measured 6.3e-4: Newmark at 0.25 us, its switches placed within a step), the mesh force
-    never pulls, and the gears part and strike the next pair, which takes the load early."""
-    dt, steps = 2.5e-7, 25_600  # 6.4 ms: 3 mesh cycles, phase -0.5 to 2.5
-    gb, mf, rate, torque, tables, phase0, eta0, out = _breakage_run(dt, steps)
+def _solve_ivp(gb, mf, rate, torque, tables, phase0, eta0, times):
+    """Bearing velocities and accelerations (n, 4) and the mesh force (n,) at ``times`` from solve_ivp
+    (DOP853, rtol 1e-8, steps of at most 0.5 us)."""
     m, v = mass_matrix(gb), mesh_vector(gb)
     cm = mesh_damping_N_s_per_m(gb)
     c0 = damping_matrix(gb) - cm * np.outer(v, v)
@@ -181,47 +187,104 @@ def test_newmark_with_contact_matches_solve_ivp_across_a_broken_tooth():
                                                           "gaps"))
     args = (np.linalg.inv(m), torque_direction(gb), torque, c0, mean_stiffness_matrix(gb), v, cm, rate, phase0,
             *arrays)
-    times = dt * np.arange(1, steps + 1)
-    pick = slice(399, None, 400)  # every 0.1 ms
     y0 = np.concatenate([mf.shapes @ eta0, np.zeros(8)])
-    sol = solve_ivp(lambda t, y, *a: _ode(t, y, *a)[0], (0.0, times[-1]), y0, method="DOP853", t_eval=times[pick],
+    sol = solve_ivp(lambda t, y, *a: _ode(t, y, *a)[0], (0.0, times[-1]), y0, method="DOP853", t_eval=times,
                     rtol=1e-8, atol=1e-16, max_step=5e-7, args=args)
     ode = [_ode(t, y, *args) for t, y in zip(sol.t, sol.y.T, strict=True)]
-    acc = np.array([d[8:][[0, 1, 4, 5]] for d, _ in ode])
-    ref_force = np.array([f for _, f in ode])
+    bearings = [0, 1, 4, 5]
+    return (sol.y[8:][bearings].T, np.array([d[8:][bearings] for d, _ in ode]), np.array([f for _, f in ode]))
+
+
+def test_newmark_with_contact_matches_solve_ivp_across_a_broken_tooth():
+    """Second route: M q'' + (alpha M + beta Kbar) q' + Kbar q + v F = e T in physical coordinates with
+    solve_ivp, F the contact law with each pair's stiffness and gap at the running phase. Over the broken
+    tooth's passage (3 mesh cycles) the bearing accelerations agree to 2e-3 RMS (measured 6.3e-4: Newmark at
+    0.25 us, its switches placed within a step), the mesh force never pulls, and the gears part and strike
+    the next pair, which takes the load early."""
+    dt, steps = 2.5e-7, 25_600  # 6.4 ms: 3 mesh cycles, phase -0.5 to 2.5
+    gb, mf, rate, torque, tables, phase0, eta0, out = _breakage_run(dt, steps)
+    times = dt * np.arange(1, steps + 1)
+    pick = slice(399, None, 400)  # every 0.1 ms
+    _, acc, ref_force = _solve_ivp(gb, mf, rate, torque, tables, phase0, eta0, times[pick])
     rms = np.sqrt(np.mean((out[pick, :4] - acc) ** 2) / np.mean(acc**2))
     assert rms < 2e-3, rms
     assert out[:, 4].min() >= 0.0 and ref_force.min() >= 0.0
     assert (out[:, 4] == 0.0).any() and (ref_force == 0.0).any()  # the gears part over the broken tooth
 
 
+def test_exact_with_contact_matches_solve_ivp_across_a_broken_tooth():
+    """The exact solver's contact kernel on the default grid (12.5 us steps) over the same passage as
+    above: bearing velocities within 2e-4 RMS of solve_ivp (measured 2.1e-5, 4.3e-5 at twice the step: its
+    mode changes are located within a step and the gaps' curvature propagated), the mesh force within 1e-3
+    of the ODE's peak (measured 4e-5), never negative, and zero at the same nodes as the ODE's."""
+    gb, rate, torque, phase0 = Gearbox(mesh_damping_ratio=0.05), 470.0, 20.0, -0.5
+    mf = ModalForm.from_gearbox(gb)
+    dt, steps = 1.25e-5, 512
+    tables = ContactTables([gb], [[ToothBreakage(severity=1.0)]])
+    systems = ContactSystems([gb], [[ToothBreakage(severity=1.0)]], mf.bearing_rows[None], dt)
+    eta0 = mf.static_deflection(gb.mean_mesh_stiffness_N_per_m, torque)
+    state = systems.start(eta0[None], np.zeros((1, 8)), np.array([phase0]), np.zeros(1))
+    phase = phase0 + rate * dt * np.arange(steps + 1)
+    jumps, force = systems.propagate(np.full(steps, dt), phase[None], np.full((1, steps + 1), torque),
+                                     np.zeros((1, steps + 1)), state)
+    velocity = np.cumsum(jumps[0], axis=0)
+    ref_velocity, _, ref_force = _solve_ivp(gb, mf, rate, torque, tables, phase0, eta0, dt * np.arange(1, steps + 1))
+    rms = np.sqrt(np.mean((velocity - ref_velocity) ** 2) / np.mean(ref_velocity**2))
+    assert rms < 2e-4, rms
+    assert np.abs(force[0] - ref_force).max() < 1e-3 * ref_force.max(), np.abs(force[0] - ref_force).max()
+    assert force.min() >= 0.0 and (force == 0.0).any()
+    assert np.array_equal(force[0] == 0.0, ref_force == 0.0)
+
+
 def test_contact_keeps_a_broken_tooth_physical():
-    """The paper's stage under its sawtooth load, pinion tooth 0 broken off: with the linear mesh the gears
-    turn through each other and strike back, 37 x the healthy peak acceleration (a mesh force of -9e4 N);
-    with the contact law the force never pulls and the peak is 2.4 x the healthy one (docs/contact.md)."""
-    base = Scenario(duration_s=0.2, sensor=Sensor(snr_dB=None), solver=SolverSettings(method="newmark", start="steady"))
-    peaks, forces = {}, {}
-    for contact in (False, True):
-        for fault in (None, ToothBreakage(severity=1.0)):
-            s = replace(base, fault=fault, solver=replace(base.solver, contact=contact))
-            r = simulate(s)
-            peaks[contact, fault is None] = np.abs(r.acceleration).max()
-            forces[contact, fault is None] = r.mesh_force_N
-    assert forces[True, True].min() >= 0.0 and forces[True, False].min() >= 0.0
-    assert forces[False, False].min() < -1e4
-    assert peaks[False, False] / peaks[False, True] > 20
-    assert 1.5 < peaks[True, False] / peaks[True, True] < 4
+    """The paper's stage with mesh damping 0.05 under 20 N m, pinion tooth 0 broken off: with the linear mesh
+    the gears turn through each other and strike back, 17 x the healthy peak acceleration (a mesh force of
+    -4.8e3 N); with the contact law (the default, exact solver) the force never pulls, the gears part 15 % of
+    the time and the peak is 8.3 x the healthy one (docs/contact.md)."""
+    base = Scenario(load=ConstantLoad(20.0), duration_s=0.2, sensor=Sensor(channels=("y1",), snr_dB=None),
+                    transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)))
+    broken = replace(base, fault=ToothBreakage(severity=1.0))
+    linear = SolverSettings(method="newmark", start="steady", contact=False)
+    peak = {}
+    for name, solver in (("linear", linear), ("contact", SolverSettings())):
+        runs = [simulate(replace(s, solver=solver)) for s in (base, broken)]
+        peak[name] = np.abs(runs[1].acceleration).max() / np.abs(runs[0].acceleration).max()
+        force = runs[1].mesh_force_N
+        if name == "linear":
+            assert force.min() < -1e3
+        else:
+            assert runs[0].mesh_force_N.min() > 0.0 and force.min() == 0.0 and (force == 0.0).mean() > 0.05
+    assert peak["linear"] > 12.0, peak
+    assert 4.0 < peak["contact"] < 12.0, peak
 
 
-def test_contact_needs_newmark_and_the_quasi_static_motor():
-    with pytest.raises(ValueError, match=r"SolverSettings.contact = True needs method = 'newmark', not 'exact'"):
-        SolverSettings(method="exact", contact=True)
+def test_contact_needs_the_quasi_static_motor_and_mass_damping_for_the_exact_solver():
+    with pytest.raises(ValueError, match=r"mass_damping_per_s = 0.0: the exact solver's contact law needs it > 0"):
+        Scenario(transmission=Transmission(gearbox=Gearbox(mass_damping_per_s=0.0)),
+                 solver=SolverSettings(contact=True))
+    Scenario(transmission=Transmission(gearbox=Gearbox(mass_damping_per_s=0.0)),
+             solver=SolverSettings(method="newmark", contact=True))
     with pytest.raises(ValueError, match=r"SolverSettings.contact = 'yes' must be True or False"):
         SolverSettings(contact="yes")
+    with pytest.raises(ValueError, match=r"motor_model = 'coupled' needs solver = SolverSettings\(method='newmark', "
+                                         r"contact=False\)"):
+        Scenario(motor_model="coupled", solver=SolverSettings(method="newmark"))
     with pytest.raises(ValueError, match=r"motor_model = 'coupled' integrates the linear mesh"):
-        Scenario(motor_model="coupled", solver=SolverSettings(method="newmark", contact=True))
-    with pytest.raises(ValueError, match=r"motor_model = 'coupled' integrates the linear mesh"):
-        Scenario(motor_model="coupled", solver=SolverSettings(method="newmark", start="steady"),
+        Scenario(motor_model="coupled", solver=SolverSettings(method="newmark", start="steady", contact=False),
                  load=ConstantLoad(10.0))
-    with pytest.raises(ValueError, match=r"motor_model = 'coupled' needs solver = SolverSettings\(method='newmark'\)"):
+    with pytest.raises(ValueError, match=r"motor_model = 'coupled' needs solver = SolverSettings\(method='newmark', "):
         Scenario(motor_model="coupled")
+
+
+def test_exact_with_contact_matches_converged_newmark_on_a_loaded_stage():
+    """Third route, through ``simulate``: the paper's stage (mesh damping 0.05) under 20 N m, where the pairs
+    off their path engage early and late every mesh cycle. The exact solver on its default grid is within 0.2 %
+    RMS of Newmark at max_frequency_error = 1e-6 (measured 0.06 %; Newmark at its default 5e-5 is 0.006 %
+    from the same reference), both started in the contact law's periodic state."""
+    base = Scenario(load=ConstantLoad(20.0), duration_s=0.05, sensor=Sensor(channels=("y1", "x2"), snr_dB=None),
+                    transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)))
+    exact = simulate(replace(base, solver=SolverSettings(warmup_s=0.02))).acceleration
+    newmark = simulate(replace(base, solver=SolverSettings(method="newmark", warmup_s=0.02, start="steady",
+                                                           max_frequency_error=1e-6))).acceleration
+    err = np.linalg.norm(exact - newmark, axis=1) / np.linalg.norm(newmark, axis=1)
+    assert np.all(err < 2e-3), err

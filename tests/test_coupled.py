@@ -44,7 +44,7 @@ def test_coupled_mode_equals_solve_ivp_on_a_constant_mesh():
     tr = Transmission(gearbox=g)
     load = SineLoad(mean_Nm=18.0, amplitude_Nm=8.0, frequency_Hz=40.0)
     s = Scenario(transmission=tr, load=load, duration_s=0.03, motor_model="coupled",
-                 solver=SolverSettings(method="newmark", warmup_s=0.0))
+                 solver=SolverSettings(method="newmark", warmup_s=0.0, contact=False))
     r = simulate(s)
     f = CoupledForm.from_gearbox(g)
     m, k = mass_matrix(g), stiffness_matrix(g, 2e8)
@@ -80,7 +80,8 @@ def test_coupled_mode_equals_solve_ivp_on_a_constant_mesh():
 
 
 def test_coupled_agrees_with_quasi_static_under_constant_load():
-    base = dict(load=ConstantLoad(20.5), duration_s=0.1, solver=SolverSettings(method="newmark", warmup_s=0.05))
+    base = dict(load=ConstantLoad(20.5), duration_s=0.1,
+                solver=SolverSettings(method="newmark", warmup_s=0.05, contact=False))
     q = simulate(Scenario(**base))
     c = simulate(Scenario(**base, motor_model="coupled"))
     assert c.speed_rpm.mean() == pytest.approx(q.speed_rpm.mean(), abs=0.02)

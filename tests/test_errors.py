@@ -64,7 +64,7 @@ def test_a_constant_error_changes_no_acceleration(motor_model, method):
     bearings, in both solvers (while a varying e of the same size is not). Not in the coupled mode, whose mesh
     phase follows the pinion's rotation and so moves by Z1 e / (2 pi rb1) with it."""
     base = Scenario(load=SawtoothLoad(), duration_s=0.04, motor_model=motor_model,
-                    solver=SolverSettings(method=method, warmup_s=0.01))
+                    solver=SolverSettings(method=method, warmup_s=0.01, contact=False))
     clean = simulate(base).acceleration
     shifted = simulate(Scenario(**vars(base) | {"errors": ManufacturingErrors(
         pinion_pitch_errors_m=(5e-6,) * 20)})).acceleration
@@ -100,7 +100,7 @@ def test_profile_error_response_is_the_frequency_response(motor_model, method):
     g = Gearbox(contact_ratio=1.0, mass_damping_per_s=200.0, mesh_damping_ratio=0.05)
     a = 1e-6
     base = Scenario(transmission=Transmission(gearbox=g), load=ConstantLoad(15.0), duration_s=0.05,
-                    motor_model=motor_model, solver=SolverSettings(method=method, warmup_s=0.25))
+                    motor_model=motor_model, solver=SolverSettings(method=method, warmup_s=0.25, contact=False))
     clean = simulate(base)
     run = simulate(Scenario(**vars(base) | {"errors": ManufacturingErrors(profile_errors_m=(a,),
                                                                            profile_phases_rad=(0.4,))}))

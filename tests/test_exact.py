@@ -1,5 +1,7 @@
 """The simulator against independent solutions of the same equations."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -66,7 +68,7 @@ def test_newmark_at_the_default_step_is_within_1_percent_of_exact():
     """Sawtooth case, 0.1 s after 0.02 s of warm-up: measured 0.71 % relative RMS at the default step."""
     runs = {}
     for method in ("newmark", "exact"):
-        solver = SolverSettings(method=method, warmup_s=0.02, start="static")
+        solver = SolverSettings(method=method, warmup_s=0.02, start="static", contact=False)
         runs[method] = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1, solver=solver)).acceleration
     err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
     assert np.all(err < 0.01), err
@@ -78,7 +80,8 @@ def test_error_falls_at_second_order_with_the_tolerance():
     for tol in (4e-4, 1e-4):
         runs = {}
         for method in ("newmark", "exact"):
-            solver = SolverSettings(method=method, warmup_s=0.01, max_frequency_error=tol, start="static")
+            solver = SolverSettings(method=method, warmup_s=0.01, max_frequency_error=tol, start="static",
+                                    contact=False)
             runs[method] = simulate(Scenario(duration_s=0.05, solver=solver)).channel("y1")
         errors.append(np.linalg.norm(runs["newmark"] - runs["exact"]) / np.linalg.norm(runs["exact"]))
     # The frequency error scales with dt^2, so 4x tighter is 2x finer and ~4x smaller error.
@@ -101,7 +104,7 @@ def test_exact_solution_does_not_depend_on_its_grid(fault, monkeypatch):
     order (4 x per halving). The broken tooth has Kg = 0 on a segment, where real eigenvalues appear.
     """
     s = Scenario(load=SawtoothLoad(), fault=fault, duration_s=0.1,
-                 solver=SolverSettings(method="exact", warmup_s=0.02))
+                 solver=SolverSettings(method="exact", warmup_s=0.02, contact=False))
     assert s.steps_per_sample == 4
     ref = _exact_on_grid(s, 64, monkeypatch)
     err = [np.linalg.norm(_exact_on_grid(s, f, monkeypatch) - ref) / np.linalg.norm(ref) for f in (4, 8)]
@@ -115,7 +118,7 @@ def test_exact_and_newmark_agree_on_a_broken_tooth():
     healthy sawtooth) and the exact solver stay within 2 %."""
     runs = {}
     for method in ("newmark", "exact"):
-        solver = SolverSettings(method=method, warmup_s=0.02, start="static")
+        solver = SolverSettings(method=method, warmup_s=0.02, start="static", contact=False)
         s = Scenario(load=SawtoothLoad(), fault=ToothBreakage(severity=1.0), duration_s=0.1, solver=solver)
         runs[method] = simulate(s).acceleration
     err = np.linalg.norm(runs["newmark"] - runs["exact"], axis=1) / np.linalg.norm(runs["exact"], axis=1)
@@ -135,20 +138,44 @@ _SOFT = dict(block1_mass_kg=1.8 * 1.4, block2_mass_kg=2.5 * 1.4, bearing_stiffne
 
 @pytest.mark.parametrize("fs", [2000.0, 5000.0, 12800.0, 20000.0])
 @pytest.mark.parametrize("structure", [{}, _STIFF, _SOFT], ids=["paper", "stiff corner", "soft corner"])
-def test_the_exact_grid_is_converged_for_any_sensor_rate_and_the_presets_corners(fs, structure, monkeypatch):
+@pytest.mark.parametrize("contact", [False, True], ids=["linear mesh", "contact law"])
+def test_the_exact_grid_is_converged_for_any_sensor_rate_and_the_presets_corners(fs, structure, contact, monkeypatch):
     """The grid is EXACT_GRID_PER_MODE x max_mode_Hz (16 kHz) or 4 x the sensor rate: within 0.5 % RMS of the
     same solution on a 4 x finer grid (whose own error is about 16 x smaller), for sensor rates from 2 kHz and the
     realistic preset's stiffest and softest gear stages (its masses and stiffness ranges' ends). At a 2 kHz sensor
-    the old fixed 4 x grid was 5.7 % off."""
+    the old fixed 4 x grid was 5.7 % off. The linear mesh under the sawtooth; the contact law (the default)
+    under a constant 20 N m, where the paper's undamped mesh parts 5-8 % of the time (measured 0.01-0.26 %;
+    under a sawtooth the parting gears rattle, see the next test)."""
     g = Gearbox(**structure)
-    s = Scenario(transmission=Transmission(gearbox=g), load=SawtoothLoad(), fault=ToothCrack(severity=0.5),
-                 duration_s=0.1, sensor=Sensor(sample_rate_Hz=fs, channels=("y1", "x2")),
-                 solver=SolverSettings(method="exact", warmup_s=0.02))
+    s = Scenario(transmission=Transmission(gearbox=g), load=ConstantLoad(20.0) if contact else SawtoothLoad(),
+                 fault=ToothCrack(severity=0.5), duration_s=0.1,
+                 sensor=Sensor(sample_rate_Hz=fs, channels=("y1", "x2")),
+                 solver=SolverSettings(method="exact", warmup_s=0.02, contact=contact))
     factor = s.steps_per_sample
     assert factor * fs >= 5 * 16000.0 and factor % 4 == 0
     ref = _exact_on_grid(s, 4 * factor, monkeypatch)
     err = np.linalg.norm(simulate(s).acceleration - ref, axis=1) / np.linalg.norm(ref, axis=1)
     assert np.all(err < 5e-3), err
+
+
+@pytest.mark.parametrize("fs", [2000.0, 20000.0])
+def test_rattling_gears_part_from_the_finer_grid_but_keep_its_statistics(fs, monkeypatch):
+    """Under the sawtooth the paper's stage (mesh damping 0.05) parts 13 % of the time and strikes back. Over
+    the first 20 ms the default grid is within 1.5 % RMS of a 4 x finer one (measured 0.44 % at 2 kHz,
+    0.96 % at 20 kHz, falling at second order: the impacts' broadband content in the output's cell means)
+    and the two RMS levels over 0.1 s agree within 0.2 % (measured 0.04-0.06 %); pointwise, the impacts
+    amplify any difference (0.5-0.7 % over 0.1 s here; without mesh damping the trajectories part entirely,
+    docs/contact.md)."""
+    s = Scenario(transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)), load=SawtoothLoad(),
+                 fault=ToothCrack(severity=0.5), duration_s=0.1, sensor=Sensor(sample_rate_Hz=fs, channels=("y1",)),
+                 solver=SolverSettings(method="exact", warmup_s=0.02))
+    run = simulate(s)
+    ref = _exact_on_grid(s, 4 * s.steps_per_sample, monkeypatch)[0]
+    a = run.acceleration[0]
+    early = slice(0, int(0.02 * fs))
+    assert np.linalg.norm(a[early] - ref[early]) / np.linalg.norm(ref[early]) < 1.5e-2
+    assert abs(np.sqrt(np.mean(a**2) / np.mean(ref**2)) - 1.0) < 2e-3
+    assert (run.mesh_force_N == 0.0).mean() > 0.05  # the gears do part
 
 
 def test_a_gearbox_above_the_grids_mode_is_refused():
@@ -172,9 +199,11 @@ def test_a_newmark_batch_must_share_its_step():
 @pytest.mark.parametrize("fault", [None, ToothCrack(severity=0.5)])
 def test_the_steady_start_leaves_no_start_up_transient(fault):
     """Constant load, manufacturing errors (period lcm(Z1, Z2) = 40 mesh cycles) and a lightly damped gear stage
-    (its slowest mode decays in 0.19 s): started steady 0.01 s before t = 0, the output is within 1e-3 RMS of a
-    static start 2 s before (whose transient has decayed to e^-10 by then; measured 6e-5-7e-5, the rest of the
-    error tables' node grid). A static start 0.01 s before is 6-9 % off: the artefact the steady start removes."""
+    (its slowest mode decays in 0.19 s), with the contact law (the default): started steady 0.01 s before
+    t = 0, the output is within 1e-3 RMS of a static start 2 s before (whose transient has decayed to e^-10 by
+    then; measured 3.0e-4-4.4e-4: the periodic state is found on the period's own nodes, whose grid differs
+    from the run's). A static start 0.01 s before is 8-9 % off: the artefact the steady start removes. With
+    the linear mesh the steady start is within 7e-5."""
     from gear_env.physics.errors import ManufacturingErrors
 
     rng = np.random.default_rng(0)
@@ -192,6 +221,10 @@ def test_the_steady_start_leaves_no_start_up_transient(fault):
     assert np.all(off("steady") < 1e-3)
     assert np.all(off("auto") == off("steady"))  # the exact solver's default
     assert np.all(off("static") > 1e-2)
+    linear = SolverSettings(method="exact", warmup_s=2.0, start="static", contact=False)
+    ref = simulate(Scenario(**base, solver=linear)).acceleration
+    run = simulate(Scenario(**base, solver=replace(linear, warmup_s=0.01, start="steady"))).acceleration
+    assert np.all(np.sqrt(np.mean((run - ref) ** 2, axis=1)) < 1e-4 * np.sqrt(np.mean(ref**2, axis=1)))
 
 
 def test_newmark_starts_steady_from_the_exact_periodic_state():
@@ -205,11 +238,12 @@ def test_newmark_starts_steady_from_the_exact_periodic_state():
     errors = ManufacturingErrors(pinion_runout_m=5e-6, wheel_runout_m=8e-6, profile_errors_m=(1e-6,),
                                  profile_phases_rad=(0.3,), pinion_pitch_errors_m=tuple(rng.normal(0, 2e-6, 20)))
     base = dict(load=ConstantLoad(18.0), errors=errors, duration_s=0.1, sensor=Sensor(channels=("y1", "x2")))
-    ref = simulate(Scenario(**base, solver=SolverSettings(warmup_s=2.0, start="static"))).acceleration
+    newmark = SolverSettings(method="newmark", contact=False)
+    ref = simulate(Scenario(**base, solver=replace(newmark, warmup_s=2.0, start="static"))).acceleration
     rms = np.sqrt(np.mean(ref**2, axis=1))
 
     def off(start: str) -> np.ndarray:
-        run = simulate(Scenario(**base, solver=SolverSettings(warmup_s=0.01, start=start)))
+        run = simulate(Scenario(**base, solver=replace(newmark, warmup_s=0.01, start=start)))
         return np.sqrt(np.mean((run.acceleration - ref) ** 2, axis=1)) / rms
 
     assert np.all(off("steady") < 1e-3)

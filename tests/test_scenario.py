@@ -31,7 +31,7 @@ def test_scenario_round_trips_exactly_through_json():
                  fault=ToothSpall("wheel", 11, 0.37, position=0.61, width=0.123456789),
                  sensor=Sensor(channels=("y2", "x1"), sample_rate_Hz=25000.0, snr_dB=17.25),
                  duration_s=0.3, seed=2**62 + 7, load_side="machine", motor_model="coupled",
-                 solver=SolverSettings(method="newmark"))
+                 solver=SolverSettings(method="newmark", contact=False))
     text = s.to_json()
     back = Scenario.from_json(text)
     assert back == s and back.to_json() == text
@@ -63,7 +63,8 @@ def test_invalid_scenarios_and_sensors_name_the_field():
         Scenario(seed=-1)
     with pytest.raises(ValueError, match=r"Scenario.motor_model = 'rigid' must be one of"):
         Scenario(motor_model="rigid")
-    with pytest.raises(ValueError, match=r"motor_model = 'coupled' needs solver = SolverSettings\(method='newmark'\)"):
+    with pytest.raises(ValueError, match=r"motor_model = 'coupled' needs solver = "
+                                         r"SolverSettings\(method='newmark', contact=False\)"):
         Scenario(motor_model="coupled", solver=SolverSettings(method="exact"))
     with pytest.raises(ValueError, match=r"Scenario.load = 3 must be a load profile"):
         Scenario(load=3)

@@ -23,7 +23,9 @@ from gear_env.reproduce import amplitude_spectrum, strongest_lines
 
 @pytest.fixture(scope="module")
 def runs():
-    scen = [Scenario(load=ConstantLoad(20.5), duration_s=1.0), Scenario(load=SawtoothLoad(), duration_s=1.0)]
+    linear = SolverSettings(contact=False)  # the paper's mesh
+    scen = [Scenario(load=ConstantLoad(20.5), duration_s=1.0, solver=linear),
+            Scenario(load=SawtoothLoad(), duration_s=1.0, solver=linear)]
     return simulate_batch(scen)
 
 

@@ -59,9 +59,10 @@ def rotation_free_basis(modal: ModalForm) -> np.ndarray:
     return basis
 
 
-@functools.lru_cache(maxsize=256)
-def _level(gearbox: Gearbox, kg: float) -> tuple[np.ndarray, ...]:
-    """Eigen-decomposition of the state matrix at Kg = ``kg`` (cached: healthy levels recur every episode).
+@functools.lru_cache(maxsize=1024)
+def _level(gearbox: Gearbox, kg: float, damped: bool = True) -> tuple[np.ndarray, ...]:
+    """Eigen-decomposition of the state matrix at Kg = ``kg`` (cached: healthy levels recur every episode);
+    without the mesh damping c_m unless ``damped`` (the teeth apart: ``exact_contact``).
 
     Returns (basis, lam, vecs, inv, forcing, te_forcing, pairs): the eigenvalues are
     ordered as the ``pairs`` with positive imaginary part, then the real
@@ -76,7 +77,7 @@ def _level(gearbox: Gearbox, kg: float) -> tuple[np.ndarray, ...]:
     a = np.zeros((2 * n, 2 * n))
     a[:n, n:] = np.eye(n)
     a[n:, :n] = -(basis.T @ (modal.lam[:, None] * basis) + kg * np.outer(u, u))
-    a[n:, n:] = -(basis.T @ (modal.c[:, None] * basis) + modal.mesh_damping * np.outer(u, u))
+    a[n:, n:] = -(basis.T @ (modal.c[:, None] * basis) + (modal.mesh_damping if damped else 0.0) * np.outer(u, u))
     lam, vecs = np.linalg.eig(a)
     # LAPACK (dgeev) returns a conjugate pair consecutively, positive imaginary part first, with
     # conjugate eigenvectors: pair by position (equal eigenvalues, e.g. at Kg = 0, stay apart).
@@ -173,10 +174,9 @@ class ExactSystems:
 
         At a constant mesh rate and torque the system is periodic over the phase interval phase[0] ..
         phase[-1] (nodes h apart, spanning a whole number of Kg's periods and a period of the error e given at
-        them). The state after one period is Phi z + r: Phi, the power of the product of each segment's exp(l h)
-        and the transitions between levels over one period of Kg, and r, the forced response from rest (one
-        propagation over the period's nodes). The periodic state
-        solves (I - Phi) z = r, one linear solve; every mode is damped, so I - Phi is regular.
+        them). The state after one period is Phi z + r: Phi (``monodromy``) and r, the forced response from
+        rest (one propagation over the period's nodes). The periodic state solves (I - Phi) z = r, one linear
+        solve; every mode is damped, so I - Phi is regular.
         """
         gb, mesh, rows = (x[b] for x in self._systems)
         n = phase.size - 1
@@ -184,16 +184,24 @@ class ExactSystems:
         sub_state = sub.start(np.zeros((1, ModalForm.from_gearbox(gb).lam.size)), phase[:1])
         sub.propagate(np.full(n, h), phase[None], np.full((1, n + 1), torque), error[None], sub_state)
         m = self.lam.shape[2]
-        turn, seg = float(state[1][b, 0]), int(state[1][b, 1])
-        lev0 = lev = int(self.seg_level[b, seg])
-        pairs = int(self.pairs[b, lev0])
+        pairs = int(self.pairs[b, self.seg_level[b, int(state[1][b, 1])]])
         kept = m - pairs
         forced = sub_state[0][0, 0, :kept] + 1j * sub_state[0][1, 0, :kept]
         r = np.concatenate([forced, np.conj(forced[:pairs])])
+        z = np.linalg.solve(np.eye(m) - self.monodromy(b, phase, h, state), r)
+        state[0][:, b] = 0.0
+        state[0][0, b, :kept], state[0][1, b, :kept] = z[:kept].real, z[:kept].imag
+
+    def monodromy(self, b: int, phase: np.ndarray, h: float, state) -> np.ndarray:
+        """Scenario b's homogeneous map over the phase interval phase[0] .. phase[-1] (n steps h apart, a whole
+        number of Kg's periods) in the eigenbasis of the level at ``state``'s segment (from ``start`` at
+        phase[0]): the power of the product of each segment's exp(l h) and the transitions between levels over
+        one period of Kg."""
+        m = self.lam.shape[2]
+        turn, seg = float(state[1][b, 0]), int(state[1][b, 1])
+        lev0 = lev = int(self.seg_level[b, seg])
         breaks, _, _, nseg, period = self.mesh
-        rate = (phase[-1] - phase[0]) / (n * h)  # mesh cycles per second
-        # Kg repeats every period[b] cycles, the errors (forcing only) every phase[-1] - phase[0]: the homogeneous
-        # map over the whole period is the power of the map over one period of Kg.
+        rate = (phase[-1] - phase[0]) / ((phase.size - 1) * h)  # mesh cycles per second
         stop = phase[0] + period[b]
         phi, at = np.eye(m, dtype=complex), phase[0]
         while True:  # segment by segment, as the kernel splits a step at a switch
@@ -209,10 +217,13 @@ class ExactSystems:
             if new != lev:
                 phi, lev = self.trans[b, lev, new] @ phi, new
         assert lev == lev0, "a whole period of Kg ends on the level it started on"
-        phi = np.linalg.matrix_power(phi, round((phase[-1] - phase[0]) / period[b]))
-        z = np.linalg.solve(np.eye(m) - phi, r)
-        state[0][:, b] = 0.0
-        state[0][0, b, :kept], state[0][1, b, :kept] = z[:kept].real, z[:kept].imag
+        return np.linalg.matrix_power(phi, round((phase[-1] - phase[0]) / period[b]))
+
+    def basis_map(self, b: int, state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(basis, vecs, inv) of scenario b's level at ``state``'s segment: modal displacements are basis @ y,
+        the state [y, y'] is vecs @ z for the eigen-coordinates z (all of them, conjugates included)."""
+        basis, _, vecs, inv, _, _, _ = self._levels[b][int(self.seg_level[b, int(state[1][b, 1])])]
+        return basis, vecs, inv
 
     def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray, error: np.ndarray,
                   state: tuple[np.ndarray, ...]) -> np.ndarray:

@@ -1,0 +1,434 @@
+"""The exact solver with the contact law: exponential propagation between contact events.
+
+The contact law (``contact``) makes the mesh force piecewise linear in the
+state: on a segment of the phase where the pairs on the path have stiffness
+K_on, the pair about to engage k_a (gap g_a(phi) until it does) and the pair
+that just left k_r (gap g_r(phi)), the force is
+
+    F = sum over the touching springs of k_j (delta - e - g_j) + c_m (delta' - e'),
+
+and a spring touches while delta - e > g_j (g = 0 on the path). When F would
+be <= 0 the gears are apart and F = 0. Each combination of touching springs
+(a mode) is a linear system with stiffness K = the sum of their k_j, mesh
+damping c_m if any touches, and the forcing w = K e + sum k_j g_j + c_m e'
+along the mesh, which the exact solver propagates like the linear mesh
+(``exact``: e and the gaps linear over a sub-step). A mode changes where
+delta - e crosses a gap or F crosses zero: after each sub-step the mode the
+state calls for is checked, and where it differs the crossing is bisected
+to 2^-BISECTIONS of a step and the state carried into the new mode's
+eigenbasis there. Between events and stiffness switches the propagation is
+exact, so the accuracy is set by the gaps' linear interpolation over a step
+and by events shorter than a step, which are missed: ``tests/test_contact.py``
+checks it against converged Newmark runs with the same law.
+
+The free level (no spring touches, no mesh damping) needs mass damping:
+with alpha = 0 the gears' relative rotation has a double zero eigenvalue
+and no eigenbasis (``Scenario`` refuses it).
+"""
+
+from __future__ import annotations
+
+import cmath
+from collections.abc import Sequence
+
+import numba
+import numpy as np
+
+from gear_env.physics.contact import gap_table
+from gear_env.physics.dynamics import ModalForm
+from gear_env.physics.exact import _level, _phi012, _regular_factors
+from gear_env.physics.mesh import MeshStiffness, ToothModifier, mesh_segment, pair_profiles
+from gear_env.physics.params import Gearbox
+
+__all__ = ["BISECTIONS", "MAX_EVENTS_PER_STEP", "ContactSystems", "contact_segments"]
+
+BISECTIONS = 30
+"""Halvings that place a contact event within a step: 2^-30 of it (1e-14 s on the default grid)."""
+
+MAX_EVENTS_PER_STEP = 16
+"""Mode changes located within one step; past them (a chattering contact) the step ends in its current mode."""
+
+_ON, _APPROACH, _RECESS = 1, 2, 4
+
+
+def contact_segments(gearbox: Gearbox, modifiers: Sequence[ToothModifier]) -> dict[str, np.ndarray]:
+    """The phase segments over one period of the mesh on which the touching candidates are fixed.
+
+    Returns arrays over the segments: ``breaks`` (their starts, and the period last), ``kon`` (the pairs on
+    the path, Kg), ``kapp`` and ``papp`` (the next pair's stiffness at the start of its path and the phase
+    it engages at), ``krec`` and ``prec`` (the last pair's stiffness at the end of its path and the phase it
+    left at), with the breaks of Kg and every engagement (an integer phase) and departure (j + c) in them.
+    """
+    mesh = MeshStiffness.from_gearbox(gearbox, modifiers)
+    profiles, kinds = pair_profiles(gearbox, modifiers)
+    period = kinds.size
+    c = gearbox.contact_ratio
+    cycles = np.arange(period, dtype=float)
+    breaks = np.unique(np.concatenate([mesh.breaks, cycles, cycles + (c - 1.0)]))
+    breaks = breaks[np.concatenate([[True], np.diff(breaks) > 1e-12])]  # k + (c - 1) computed twice
+    breaks = np.append(breaks[breaks < period - 1e-12], float(period))
+    mid = 0.5 * (breaks[:-1] + breaks[1:])
+    nxt = np.floor(mid) + 1.0
+    left = np.floor(mid - c)
+    return {
+        "breaks": breaks,
+        "kon": mesh.sample(mid),
+        "kapp": np.array([profiles[kinds[int(j) % period]][1][0] for j in nxt]),
+        "papp": nxt,
+        "krec": np.array([profiles[kinds[int(j) % period]][1][-1] for j in left]),
+        "prec": left + c,
+    }
+
+
+class ContactSystems:
+    """Every mode's state matrix for B scenarios, decomposed and padded for the kernel (``propagate``).
+
+    Args:
+        gearboxes: each scenario's gear stage.
+        modifiers: each scenario's tooth modifiers (its fault, or none).
+        rows: (B, r, 8) rows that map the modal velocity to the outputs (as ``ExactSystems``).
+        h: the regular step [s] whose factors are precomputed.
+    """
+
+    def __init__(self, gearboxes: Sequence[Gearbox], modifiers: Sequence[Sequence[ToothModifier]],
+                 rows: np.ndarray, h: float):
+        segs = [contact_segments(gb, mods) for gb, mods in zip(gearboxes, modifiers, strict=True)]
+        keys, level_of = [], []
+        for sg in segs:
+            table, index = {}, np.empty((sg["kon"].size, 8), np.int64)
+            for i in range(sg["kon"].size):
+                for mode in range(8):
+                    k = ((sg["kon"][i] if mode & _ON else 0.0) + (sg["kapp"][i] if mode & _APPROACH else 0.0)
+                         + (sg["krec"][i] if mode & _RECESS else 0.0))
+                    index[i, mode] = table.setdefault((float(k), mode != 0), len(table))
+            keys.append(list(table))
+            level_of.append(index)
+        levels = [[_level(gb, kg, damped) for kg, damped in key] for gb, key in zip(gearboxes, keys, strict=True)]
+        b_count, n_lev, m = len(segs), max(len(k) for k in keys), levels[0][0][1].size
+        n_seg = max(sg["kon"].size for sg in segs)
+        self.lam = np.zeros((b_count, n_lev, m), complex)
+        self.forcing = np.zeros_like(self.lam)
+        self.te_forcing = np.zeros_like(self.lam)
+        self.vecs = np.zeros((b_count, n_lev, m, m), complex)
+        self.inv = np.zeros_like(self.vecs)
+        self.kg = np.zeros((b_count, n_lev))
+        self.cm = np.zeros((b_count, n_lev))
+        self.kept = np.zeros((b_count, n_lev), np.int64)
+        self.pairs = np.zeros((b_count, n_lev), np.int64)
+        self.out_rows = np.zeros((b_count, n_lev, 2, rows.shape[1], m))
+        self.mesh_rows = np.zeros((b_count, n_lev, 2, 2, m))  # delta and delta' (real, imaginary parts)
+        self.level_of = np.zeros((b_count, n_seg, 8), np.int64)
+        self.breaks = np.zeros((b_count, n_seg + 1))
+        self.nseg = np.array([sg["kon"].size for sg in segs], np.int64)
+        self.period = np.array([sg["breaks"][-1] for sg in segs])
+        self.segments = np.zeros((b_count, 5, n_seg))  # kon, kapp, papp, krec, prec
+        self.gaps = np.stack([np.stack(gap_table(gb)) for gb in gearboxes])
+        self.mesh_damping = np.array([ModalForm.from_gearbox(gb).mesh_damping for gb in gearboxes])
+        self._bases = []
+        for b, (gb, sg, key, lv) in enumerate(zip(gearboxes, segs, keys, levels, strict=True)):
+            modal = ModalForm.from_gearbox(gb)
+            n_b = sg["kon"].size
+            self.breaks[b, : n_b + 1], self.breaks[b, n_b + 1:] = sg["breaks"], sg["breaks"][-1]
+            for row, name in enumerate(("kon", "kapp", "papp", "krec", "prec")):
+                self.segments[b, row, :n_b] = sg[name]
+            self.level_of[b, :n_b] = level_of[b]
+            for j, ((kg, damped), (basis, lam, vecs, inv, forcing, te_forcing, pairs)) in enumerate(
+                    zip(key, lv, strict=True)):
+                n = basis.shape[1]
+                self.lam[b, j], self.forcing[b, j], self.te_forcing[b, j] = lam, forcing, te_forcing
+                self.vecs[b, j], self.inv[b, j] = vecs, inv
+                self.kg[b, j], self.cm[b, j] = kg, modal.mesh_damping if damped else 0.0
+                self.pairs[b, j], self.kept[b, j] = pairs, m - pairs
+                u = basis.T @ modal.u
+                for dst, o in ((self.out_rows[b, j], rows[b] @ basis @ vecs[n:]),
+                               (self.mesh_rows[b, j], np.stack([u @ vecs[:n], u @ vecs[n:]]))):
+                    o[:, :pairs] *= 2.0  # 2 Re(o z) counts the conjugate too
+                    o[:, m - pairs:] = 0.0  # the conjugates: never propagated
+                    dst[0], dst[1] = o.real, o.imag
+            self._bases.append((basis, basis.T @ modal.u))
+        self.h = float(h)
+        self.regular = np.empty((b_count, n_lev, 12, m))
+        _regular(self.lam, self.forcing, self.te_forcing, self.h, self.regular)
+
+    def start(self, eta: np.ndarray, eta_dot: np.ndarray, phase0: np.ndarray, error0: np.ndarray
+              ) -> tuple[np.ndarray, ...]:
+        """Kernel state at modal displacements eta (B, 8) and velocities eta_dot (B, 8) with no part along the
+        free rotation, phases phase0 (B,) and transmission errors error0 (B,) [m].
+
+        The state: the eigen-coordinates (real and imaginary parts), (whole periods, segment, mode) and the
+        outputs at the current node; the mode is the one the state calls for (with e' taken as zero).
+        """
+        z = np.zeros((2, *self.lam.shape[::2]))
+        cursor = np.empty((len(self._bases), 3))
+        for b, (basis, u) in enumerate(self._bases):
+            turns, rest, seg = mesh_segment(float(phase0[b]), self.breaks[b], int(self.nseg[b]), float(self.period[b]))
+            y, y_dot = basis.T @ eta[b], basis.T @ eta_dot[b]
+            mode = _desired(float(u @ y - error0[b]), float(u @ y_dot), rest, seg, self.segments[b], self.gaps[b],
+                            self.mesh_damping[b])[0]
+            zb = self.inv[b, self.level_of[b, seg, mode]] @ np.concatenate([y, y_dot])
+            z[0, b], z[1, b] = zb.real, zb.imag
+            cursor[b] = turns, seg, mode
+        return z, cursor, np.zeros((len(self._bases), self.out_rows.shape[3]))
+
+    def modal_state(self, b: int, state: tuple[np.ndarray, ...]) -> np.ndarray:
+        """(2, 8): scenario b's modal displacement and velocity in ``state`` (from ``start`` or ``propagate``)."""
+        lev = int(self.level_of[b, int(state[1][b, 1]), int(state[1][b, 2])])
+        kept, pairs = int(self.kept[b, lev]), int(self.pairs[b, lev])
+        z = state[0][0, b, :kept] + 1j * state[0][1, b, :kept]
+        x = (self.vecs[b, lev] @ np.concatenate([z, np.conj(z[:pairs])])).real
+        basis = self._bases[b][0]
+        n = basis.shape[1]
+        return np.stack([basis @ x[:n], basis @ x[n:]])
+
+    def propagate(self, steps: np.ndarray, phase: np.ndarray, torque: np.ndarray, error: np.ndarray,
+                  state: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Advance ``state`` over the nodes (as ``ExactSystems.propagate``).
+
+        Returns the changes of the outputs (B, N - 1, r) from node to node and the mesh force (B, N - 1) [N]
+        at the nodes 1 .. N - 1.
+        """
+        out = np.empty((phase.shape[0], steps.size, self.out_rows.shape[3]))
+        force = np.empty((phase.shape[0], steps.size))
+        _contact_batch(steps, phase, torque, error, self.h, self.breaks, self.nseg, self.period, self.segments,
+                       self.gaps, self.mesh_damping, self.level_of, self.lam, self.forcing, self.te_forcing, self.kg,
+                       self.cm, self.vecs, self.inv, self.kept, self.pairs, self.out_rows, self.mesh_rows,
+                       self.regular, *state, out, force)
+        return out, force
+
+
+@numba.njit(fastmath={"contract"}, inline="always")
+def _gap(table, sigma):
+    """The gap sigma cycles off the path (clipped to 0 .. 1), linear between the table's samples."""
+    x = min(max(sigma, 0.0), 1.0) * (table.size - 1)
+    i = min(int(x), table.size - 2)
+    return table[i] + (x - i) * (table[i + 1] - table[i])
+
+
+@numba.njit(fastmath={"contract"})
+def _desired(x, v, rest, seg, segments, gaps, cm):
+    """(mode, force) the contact law gives at deflection x = delta - e, its rate v = delta' - e', and phase
+    ``rest`` within the period on segment ``seg``: the touching springs as bits, 0 when apart."""
+    mode, f = 0, 0.0
+    kon, kapp, krec = segments[0, seg], segments[1, seg], segments[3, seg]
+    if kon > 0.0 and x > 0.0:
+        mode, f = mode | _ON, f + kon * x
+    if kapp > 0.0:
+        g = _gap(gaps[0], segments[2, seg] - rest)
+        if x > g:
+            mode, f = mode | _APPROACH, f + kapp * (x - g)
+    if krec > 0.0:
+        g = _gap(gaps[1], rest - segments[4, seg])
+        if x > g:
+            mode, f = mode | _RECESS, f + krec * (x - g)
+    f += cm * v
+    if mode == 0 or f <= 0.0:
+        return 0, 0.0
+    return mode, f
+
+
+@numba.njit(fastmath={"contract"}, inline="always")
+def _gap_force(rest, seg, mode, segments, gaps):
+    """sum k_j g_j over the touching off-path springs [N]."""
+    f = 0.0
+    if mode & _APPROACH:
+        f += segments[1, seg] * _gap(gaps[0], segments[2, seg] - rest)
+    if mode & _RECESS:
+        f += segments[3, seg] * _gap(gaps[1], rest - segments[4, seg])
+    return f
+
+
+@numba.njit(fastmath={"contract"}, inline="always")
+def _mesh_state(zr, zi, rows, kept):
+    x, v = 0.0, 0.0
+    for k in range(kept):
+        x += rows[0, 0, k] * zr[k] - rows[1, 0, k] * zi[k]
+        v += rows[0, 1, k] * zr[k] - rows[1, 1, k] * zi[k]
+    return x, v
+
+
+@numba.njit(fastmath={"contract"})
+def _phi3(x):
+    """phi3(x) = (e^x - 1 - x - x^2/2) / x^3; its series below |x| = 0.1, where the closed form cancels."""
+    if abs(x) < 0.1:
+        return 1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0 + x * (1.0 / 5040.0 + x * (
+            1.0 / 40320.0 + x * (1.0 / 362880.0))))))
+    return (cmath.exp(x) - 1.0 - x - 0.5 * x * x) / (x * x * x)
+
+
+@numba.njit
+def _regular(lam, forcing, te_forcing, h, out):
+    """``exact``'s regular factors and h phi3(l h) u (rows 10, 11) for the gaps' curvature."""
+    _regular_factors(lam, forcing, te_forcing, h, out[:, :, :10])
+    for b in range(lam.shape[0]):
+        for j in range(lam.shape[1]):
+            for k in range(lam.shape[2]):
+                x = te_forcing[b, j, k] * h * _phi3(lam[b, j, k] * h)
+                out[b, j, 10, k], out[b, j, 11, k] = x.real, x.imag
+
+
+@numba.njit(fastmath={"contract"}, inline="always")
+def _forcing(s, kg, damp, ea, de, p0, dp, base, seg, mode, segments, gaps):
+    """w = K e + c_m e' + sum k_j g_j at step fraction s."""
+    return kg * (ea + de * s) + damp + _gap_force(p0 + dp * s - base, seg, mode, segments, gaps)
+
+
+@numba.njit(fastmath={"contract"}, inline="always")
+def _hermite(xa, va, xb, vb, span, t):
+    """delta and delta' at fraction t of a sub-step of ``span`` seconds, on the cubic through both ends."""
+    ma, mb = va * span, vb * span
+    t2, t3 = t * t, t * t * t
+    x = (2.0 * t3 - 3.0 * t2 + 1.0) * xa + (t3 - 2.0 * t2 + t) * ma + (3.0 * t2 - 2.0 * t3) * xb + (t3 - t2) * mb
+    d = (6.0 * t2 - 6.0 * t) * (xa - xb) + (3.0 * t2 - 4.0 * t + 1.0) * ma + (3.0 * t2 - 2.0 * t) * mb
+    return x, d / span
+
+
+@numba.njit(fastmath={"contract"})
+def _advance(zr, zi, tr, ti, lev, sa, sb, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps, lam,
+             forcing, te_forcing, kg, cm, kept):
+    """(tr, ti): the state (zr, zi) at step fraction sa carried to sb in mode ``mode``, exactly for the torque
+    linear and w quadratic over sa .. sb (through its values at both ends and the middle: the gaps curve)."""
+    hs = (sb - sa) * hstep
+    fa, fb = f0 + df * sa, f0 + df * sb
+    damp = cm[lev] * de / hstep
+    wa = _forcing(sa, kg[lev], damp, ea, de, p0, dp, base, seg, mode, segments, gaps)
+    wb = _forcing(sb, kg[lev], damp, ea, de, p0, dp, base, seg, mode, segments, gaps)
+    w2 = 0.0  # w is linear on the path; the gaps off it curve
+    if mode & (_APPROACH | _RECESS):
+        w2 = 2.0 * (wa + wb) - 4.0 * _forcing(0.5 * (sa + sb), kg[lev], damp, ea, de, p0, dp, base, seg, mode,
+                                              segments, gaps)
+    w1 = wb - wa - w2
+    for k in range(kept[lev]):
+        x = lam[lev, k] * hs
+        e0, e1, e2 = _phi012(x)
+        z = (e0 * complex(zr[k], zi[k]) + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2)
+             + te_forcing[lev, k] * hs * (wa * e1 + w1 * e2 + 2.0 * w2 * _phi3(x)))
+        tr[k], ti[k] = z.real, z.imag
+
+
+@numba.njit(fastmath={"contract"})
+def _switch(zr, zi, old, new, vecs, inv, kept, pairs, full, x):
+    """Carry the state from level ``old``'s eigenbasis into level ``new``'s (through the physical state)."""
+    m = full.size
+    nk = kept[old]
+    for k in range(nk):
+        full[k] = complex(zr[k], zi[k])
+    for k in range(pairs[old]):
+        full[nk + k] = complex(zr[k], -zi[k])
+    for i in range(m):
+        acc = 0j
+        for j in range(m):
+            acc += vecs[old, i, j] * full[j]
+        x[i] = acc.real
+    for k in range(m):
+        zr[k] = zi[k] = 0.0
+    for k in range(kept[new]):
+        acc = 0j
+        for j in range(m):
+            acc += inv[new, k, j] * x[j]
+        zr[k], zi[k] = acc.real, acc.imag
+
+
+@numba.njit(fastmath={"contract"})
+def _contact_one(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
+                 te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, zr, zi, cursor, last, out,
+                 force):
+    m = zr.size
+    full = np.empty(m, np.complex128)
+    x = np.empty(m)
+    tr, ti = np.empty(m), np.empty(m)
+    turn, seg, mode = cursor[0], int(cursor[1]), int(cursor[2])
+    lev = level_of[seg, mode]
+    for i in range(steps.size):
+        p0, dp, hstep = phase[i], phase[i + 1] - phase[i], steps[i]
+        f0, df, ea, de = tm[i], tm[i + 1] - tm[i], te[i], te[i + 1] - te[i]
+        rate = de / hstep
+        s, events = 0.0, 0
+        while True:
+            base = turn * period
+            nxt = base + breaks[seg + 1]
+            end = (nxt - p0) / dp if nxt < p0 + dp else 1.0
+            if s == 0.0 and end == 1.0 and hstep == h:  # the common case: precomputed factors
+                f = regular[lev]
+                damp = cm[lev] * rate
+                wa = _forcing(0.0, kg[lev], damp, ea, de, p0, dp, base, seg, mode, segments, gaps)
+                wb = _forcing(1.0, kg[lev], damp, ea, de, p0, dp, base, seg, mode, segments, gaps)
+                w2 = 0.0  # w is linear on the path; the gaps off it curve
+                if mode & (_APPROACH | _RECESS):
+                    w2 = 2.0 * (wa + wb) - 4.0 * _forcing(0.5, kg[lev], damp, ea, de, p0, dp, base, seg, mode,
+                                                          segments, gaps)
+                w1 = wb - wa - w2
+                for k in range(kept[lev]):
+                    tr[k] = (f[0, k] * zr[k] - f[1, k] * zi[k] + f[2, k] * f0 + f[4, k] * df + f[6, k] * wa
+                             + f[8, k] * w1 + 2.0 * f[10, k] * w2)
+                    ti[k] = (f[0, k] * zi[k] + f[1, k] * zr[k] + f[3, k] * f0 + f[5, k] * df + f[7, k] * wa
+                             + f[9, k] * w1 + 2.0 * f[11, k] * w2)
+            else:
+                _advance(zr, zi, tr, ti, lev, s, end, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
+                         lam, forcing, te_forcing, kg, cm, kept)
+            xd, vd = _mesh_state(tr, ti, mesh_rows[lev], kept[lev])
+            want, fend = _desired(xd - ea - de * end, vd - rate, p0 + dp * end - base, seg, segments, gaps, cmesh)
+            if want != mode and events < MAX_EVENTS_PER_STEP:
+                # Locate the change on the cubic through delta and delta' at both ends (cheap), then carry the
+                # state there exactly; if the cubic placed it a little early, the next pass finds it again.
+                xa, va = _mesh_state(zr, zi, mesh_rows[lev], kept[lev])
+                span = (end - s) * hstep
+                lo, hi = 0.0, 1.0
+                for _ in range(BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    xm, vm = _hermite(xa, va, xd, vd, span, mid)
+                    sm = s + (end - s) * mid
+                    if _desired(xm - ea - de * sm, vm - rate, p0 + dp * sm - base, seg, segments, gaps,
+                                cmesh)[0] != mode:
+                        hi = mid
+                    else:
+                        lo = mid
+                hi = s + (end - s) * hi
+                _advance(zr, zi, tr, ti, lev, s, hi, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
+                         lam, forcing, te_forcing, kg, cm, kept)
+                xd, vd = _mesh_state(tr, ti, mesh_rows[lev], kept[lev])
+                mode = _desired(xd - ea - de * hi, vd - rate, p0 + dp * hi - base, seg, segments, gaps, cmesh)[0]
+                for k in range(kept[lev]):
+                    zr[k], zi[k] = tr[k], ti[k]
+                new = level_of[seg, mode]
+                if new != lev:
+                    _switch(zr, zi, lev, new, vecs, inv, kept, pairs, full, x)
+                    lev = new
+                s = hi
+                events += 1
+                continue
+            for k in range(kept[lev]):
+                zr[k], zi[k] = tr[k], ti[k]
+            s = end
+            if end >= 1.0:
+                break
+            seg += 1
+            if seg == nseg:
+                seg = 0
+                turn += 1.0
+            # The candidates change at the break: the mode the state calls for on the new segment.
+            xd, vd = _mesh_state(zr, zi, mesh_rows[lev], kept[lev])
+            mode = _desired(xd - ea - de * s, vd - rate, nxt - turn * period, seg, segments, gaps, cmesh)[0]
+            new = level_of[seg, mode]
+            if new != lev:
+                _switch(zr, zi, lev, new, vecs, inv, kept, pairs, full, x)
+                lev = new
+        o = out_rows[lev]
+        for r in range(out.shape[1]):
+            y = 0.0
+            for k in range(kept[lev]):
+                y += o[0, r, k] * zr[k] - o[1, r, k] * zi[k]
+            out[i, r] = y - last[r]
+            last[r] = y
+        force[i] = fend  # the law's force at the step's end, where its mode was last checked
+    cursor[0], cursor[1], cursor[2] = turn, seg, mode
+
+
+@numba.njit(parallel=True)
+def _contact_batch(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
+                   te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, z, cursor, last, out,
+                   force):
+    # Parallel over scenarios; each runs serially on one thread, so results do not depend on the thread count.
+    for b in numba.prange(phase.shape[0]):
+        _contact_one(steps, phase[b], tm[b], te[b], h, breaks[b], nseg[b], period[b], segments[b], gaps[b], cmesh[b],
+                     level_of[b], lam[b], forcing[b], te_forcing[b], kg[b], cm[b], vecs[b], inv[b], kept[b], pairs[b],
+                     out_rows[b], mesh_rows[b], regular[b], z[0, b], z[1, b], cursor[b], last[b], out[b], force[b])
