@@ -7,6 +7,8 @@
    solution sampled at 64 x, healthy, cracked (severity 0.5) and with a broken tooth: the
    difference is what the output grid (cell means, droop correction, aliasing) adds.
 
+Both with the linear mesh (``contact=False``); the contact law's accuracy is in ``benchmarks/contact.py``.
+
 Run:  python benchmarks/accuracy.py
 """
 
@@ -33,9 +35,10 @@ def main() -> None:
     print("|---|---|---|")
     # Both solvers start static (Newmark cannot start steady): the comparison is of the integration alone.
     exact = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1,
-                              solver=SolverSettings(method="exact", warmup_s=0.02, start="static"))).acceleration
+                              solver=SolverSettings(method="exact", warmup_s=0.02, start="static",
+                                                    contact=False))).acceleration
     for tol in (1e-3, 3e-4, 1e-4, 5e-5, 2e-5):
-        solver = SolverSettings(max_frequency_error=tol, warmup_s=0.02)
+        solver = SolverSettings(method="newmark", max_frequency_error=tol, warmup_s=0.02, contact=False)
         resp = simulate(Scenario(load=SawtoothLoad(), duration_s=0.1, solver=solver))
         err = np.linalg.norm(resp.acceleration - exact, axis=1) / np.linalg.norm(exact, axis=1)
         print(f"| {tol:g} | {resp.internal_rate_Hz / 1e6:.2f} | " + " / ".join(f"{e:.2%}" for e in err) + " |")
@@ -45,7 +48,7 @@ def main() -> None:
     for name, fault in (("healthy", None), ("crack 0.5", ToothCrack(severity=0.5)),
                         ("broken tooth", ToothBreakage(severity=1.0))):
         s = Scenario(load=SawtoothLoad(), fault=fault, duration_s=0.1,
-                     solver=SolverSettings(method="exact", warmup_s=0.02, start="static"))
+                     solver=SolverSettings(method="exact", warmup_s=0.02, start="static", contact=False))
         ref = exact_on_grid(s, 64)
         errs = [np.linalg.norm(exact_on_grid(s, f) - ref) / np.linalg.norm(ref) for f in (4, 8, 16)]
         print(f"| {name} | " + " | ".join(f"{e:.3%}" for e in errs) + " | |")

@@ -1,17 +1,21 @@
-"""What the contact law changes: a broken tooth's mesh force and acceleration, and the realistic preset.
+"""What the contact law changes, and how accurately the exact solver integrates it.
 
 1. The paper's stage with a mesh damping ratio of 0.05 (the paper has none; the
    realistic preset draws 0.02-0.1) under a constant 20 N m, healthy and with pinion tooth 0
-   broken off (severity 1), with the linear mesh and with the contact law
-   (``SolverSettings(method="newmark", contact=True)``), both started in the
-   linear mesh's periodic state: peak and RMS acceleration (channel y1), the
-   lowest and highest mesh force, and a figure over one wheel revolution.
-2. ``--draws`` scenarios of the default realistic sampler, each simulated with
-   the linear mesh and with the contact law: how often the linear mesh force
-   pulls, and how far the contact law moves the signal (RMS of the difference
-   over the RMS of the linear signal).
+   broken off (severity 1), with the linear mesh (Newmark, the only route that forms its force)
+   and with the contact law (the default: the exact solver), both started in their own periodic
+   state: peak and RMS acceleration (channel y1), the lowest and highest mesh force, and a
+   figure over one wheel revolution.
+2. Accuracy on the same stage: the exact solver on its default grid against Newmark at
+   max_frequency_error = 1e-6 (healthy), and against itself on an 8 x finer grid (broken tooth:
+   the first 20 ms, where the impacts have not yet amplified the difference, and the RMS over 0.2 s).
+3. ``--draws`` scenarios of the default realistic sampler, each simulated with the linear mesh
+   and with the contact law (both exact): how far the contact law moves the signal (RMS of the
+   difference over the RMS of the linear signal), how often the gears part under it and how
+   often the linear mesh force pulls (Newmark, one by one).
 
-Also times the three routes over the draws in one run (the exact solver batched, Newmark one by one).
+Also times, in one run: the exact solver with the linear mesh and with the contact law (batched) and
+Newmark with the contact law (one by one).
 
 Run:  python benchmarks/contact.py [--draws N] [--out DIR]   (figure and JSON: docs/contact/)
 """
@@ -41,14 +45,17 @@ from gear_env import (  # noqa: E402
     Transmission,
     simulate_batch,
 )
+from gear_env.scenario import Scenario as _Scenario  # noqa: E402
 
-LINEAR = SolverSettings(method="newmark", start="steady")
-CONTACT = replace(LINEAR, contact=True)
+LINEAR = SolverSettings(method="newmark", start="steady", contact=False)
+CONTACT = SolverSettings()  # the default: the exact solver with the contact law
+NEWMARK_CONTACT = SolverSettings(method="newmark", start="steady")
+BASE = Scenario(load=ConstantLoad(20.0), duration_s=0.2, sensor=Sensor(channels=("y1",), snr_dB=None),
+                transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)))
 
 
 def broken_tooth(out: Path) -> dict:
-    base = Scenario(load=ConstantLoad(20.0), duration_s=0.2, sensor=Sensor(channels=("y1",), snr_dB=None),
-                    transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)))
+    base = BASE
     runs = {(mesh, fault is None): replace(base, fault=fault, solver=solver)
             for mesh, solver in (("linear", LINEAR), ("contact", CONTACT))
             for fault in (None, ToothBreakage(severity=1.0))}
@@ -88,31 +95,60 @@ def broken_tooth(out: Path) -> dict:
     return table
 
 
+def _on_grid(scenario: Scenario, factor: int) -> np.ndarray:
+    """The exact solver sampled at ``factor`` internal steps per output sample."""
+    prop = _Scenario.steps_per_sample
+    _Scenario.steps_per_sample = property(lambda self: factor)
+    try:
+        return simulate_batch([scenario])[0].channel("y1")
+    finally:
+        _Scenario.steps_per_sample = prop
+
+
+def accuracy() -> dict:
+    def rel(a, b):
+        return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+    healthy = replace(BASE, solver=CONTACT)
+    reference = simulate_batch([replace(BASE, solver=replace(NEWMARK_CONTACT, max_frequency_error=1e-6))])[0]
+    result = {"healthy_vs_newmark_1e-6": rel(simulate_batch([healthy])[0].channel("y1"), reference.channel("y1"))}
+    broken = replace(healthy, fault=ToothBreakage(severity=1.0))
+    factor = broken.steps_per_sample
+    run, fine = _on_grid(broken, factor), _on_grid(broken, 8 * factor)
+    early = slice(0, int(0.02 * broken.sensor.sample_rate_Hz))
+    result["broken_first_20ms_vs_8x_grid"] = rel(run[early], fine[early])
+    result["broken_whole_vs_8x_grid"] = rel(run, fine)
+    result["broken_rms_ratio_vs_8x_grid"] = float(np.sqrt(np.mean(run**2) / np.mean(fine**2)))
+    return result
+
+
 def realistic_preset(draws: int) -> dict:
     sampler = ScenarioSampler()
     rng = np.random.default_rng(0)
     scenarios = [sampler.sample(rng) for _ in range(draws)]
-    # One by one: Newmark's step follows each gear stage's top mode. Both with Newmark, so the difference is
-    # the mesh law's alone; the exact solver (the linear mesh, the preset's default) timed beside them.
+    linear = [replace(s, solver=replace(s.solver, contact=False)) for s in scenarios]
     simulate_batch(scenarios[:2])  # compiled before timing
+    simulate_batch(linear[:2])
     for s in scenarios[:2]:
-        simulate_batch([replace(s, solver=replace(CONTACT, warmup_s=s.solver.warmup_s))])
+        simulate_batch([replace(s, solver=replace(NEWMARK_CONTACT, warmup_s=s.solver.warmup_s))])
     seconds, runs = {}, {}
-    for name, solver in (("exact_linear", None), ("newmark_linear", LINEAR), ("newmark_contact", CONTACT)):
+    for name, batch in (("exact_linear", linear), ("exact_contact", scenarios)):
         start = time.perf_counter()
-        if solver is None:
-            runs[name] = simulate_batch(scenarios)
-        else:
-            runs[name] = [simulate_batch([replace(s, solver=replace(solver, warmup_s=s.solver.warmup_s))])[0]
-                          for s in scenarios]
+        runs[name] = simulate_batch(batch)
         seconds[name] = time.perf_counter() - start
-    linear, contact = runs["newmark_linear"], runs["newmark_contact"]
+    # One by one: Newmark's step follows each gear stage's top mode.
+    start = time.perf_counter()
+    for s in scenarios:
+        simulate_batch([replace(s, solver=replace(NEWMARK_CONTACT, warmup_s=s.solver.warmup_s))])
+    seconds["newmark_contact"] = time.perf_counter() - start
+    pulls = [simulate_batch([replace(s, solver=replace(LINEAR, warmup_s=s.solver.warmup_s))])[0].mesh_force_N.min()
+             < 0.0 for s in scenarios]
     rows = []
-    for s, a, b in zip(scenarios, linear, contact, strict=True):
+    for s, a, b, pull in zip(scenarios, runs["exact_linear"], runs["exact_contact"], pulls, strict=True):
         x, y = a.acceleration[0], b.acceleration[0]
-        rows.append({"fault": s.fault.kind if s.fault else "healthy",
-                     "linear_pulls": bool(a.mesh_force_N.min() < 0.0),
+        rows.append({"fault": s.fault.kind if s.fault else "healthy", "linear_pulls": bool(pull),
                      "parts": bool(b.mesh_force_N.min() == 0.0),
+                     "apart_fraction": float(np.mean(b.mesh_force_N == 0.0)),
                      "rms_change": float(np.sqrt(np.mean((x - y) ** 2) / np.mean(x**2))),
                      "peak_ratio": float(np.abs(y).max() / np.abs(x).max())})
     change = np.array([r["rms_change"] for r in rows])
@@ -127,20 +163,26 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/contact"))
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    result = {"broken_tooth": broken_tooth(args.out), "realistic": realistic_preset(args.draws)}
+    result = {"broken_tooth": broken_tooth(args.out), "accuracy": accuracy(), "realistic": realistic_preset(args.draws)}
     (args.out / "contact.json").write_text(json.dumps(result, indent=1))
     for name, row in result["broken_tooth"].items():
         print(f"{name:17s} peak {row['peak_m_s2']:9.0f} m/s²  rms {row['rms_m_s2']:8.1f} m/s²  "
               f"force {row['min_force_N']:9.0f} .. {row['max_force_N']:8.0f} N")
+    acc = result["accuracy"]
+    print(f"accuracy: healthy {100 * acc['healthy_vs_newmark_1e-6']:.3f} % RMS from Newmark at 1e-6; broken tooth "
+          f"{100 * acc['broken_first_20ms_vs_8x_grid']:.3f} % over the first 20 ms and "
+          f"{100 * acc['broken_whole_vs_8x_grid']:.1f} % over 0.2 s from an 8 x finer grid, RMS ratio "
+          f"{acc['broken_rms_ratio_vs_8x_grid']:.4f}")
     real = result["realistic"]
     p5, p50, p95 = real["rms_change_percentiles_5_50_95"]
     print(f"realistic preset, {real['draws']} draws: the linear mesh pulls in {100 * real['linear_pulls']:.0f} %, "
           f"the gears part under the contact law in {100 * real['contact_parts']:.0f} %; RMS change "
           f"{100 * p5:.0f} / {100 * p50:.0f} / {100 * p95:.0f} % (5 / 50 / 95 %)")
     sec = real["seconds"]
-    print(f"time for the {real['draws']} scenarios: exact (linear) {sec['exact_linear']:.2f} s, Newmark linear "
-          f"{sec['newmark_linear']:.2f} s, Newmark contact {sec['newmark_contact']:.2f} s "
-          f"({sec['newmark_contact'] / sec['exact_linear']:.0f} x the exact solver's)")
+    print(f"time for the {real['draws']} scenarios: exact linear {sec['exact_linear']:.2f} s, exact contact "
+          f"{sec['exact_contact']:.2f} s ({sec['exact_contact'] / sec['exact_linear']:.1f} x), Newmark contact "
+          f"{sec['newmark_contact']:.2f} s ({sec['newmark_contact'] / sec['exact_contact']:.0f} x the exact "
+          "contact's)")
     print(f"figure and JSON in {args.out}/")
 
 

@@ -159,7 +159,8 @@ def main() -> None:
     cases = {
         "sawtooth": Scenario(duration_s=e2e_s, solver=NEWMARK),
         "sawtooth_newmark_3e-4": Scenario(duration_s=e2e_s, solver=replace(NEWMARK, max_frequency_error=3e-4)),
-        "sawtooth_exact": Scenario(duration_s=e2e_s, solver=SolverSettings(method="exact")),
+        "sawtooth_exact": Scenario(duration_s=e2e_s, solver=SolverSettings(method="exact", contact=False)),
+        "sawtooth_exact_contact": Scenario(duration_s=e2e_s),  # the default: exact solver, contact law
         "constant": Scenario(load=ConstantLoad(), sensor=Sensor(channels=("y1",)), duration_s=e2e_s,
                              solver=NEWMARK),
         "sampled_fault_noise": faulty,
@@ -195,7 +196,9 @@ def main() -> None:
         ("Speed-up kernel / naive", f"{nv['speedup']:.0f}x", ">= 200x", nv["speedup"] >= TARGETS["speedup"]),
     ]
     labels = {"sawtooth": "paper sawtooth", "sawtooth_newmark_3e-4": "paper sawtooth, max_frequency_error 3e-4",
-              "sawtooth_exact": "paper sawtooth, exact solver", "constant": "healthy, constant load",
+              "sawtooth_exact": "paper sawtooth, exact solver",
+              "sawtooth_exact_contact": "paper sawtooth, exact solver with the contact law (the default)",
+              "constant": "healthy, constant load",
               "sampled_fault_noise": f"sampled, {faulty.fault.kind} + {faulty.sensor.snr_dB:.0f} dB noise, "
               f"{faulty.load.kind} load", "coupled": "coupled motor, sawtooth"}
     for name, e in res["end_to_end"].items():
@@ -203,7 +206,7 @@ def main() -> None:
                      f"{e['seconds_per_sim_s']:.3f} s per simulated s ({e['internal_rate_Hz'] / 1e6:.2f} MHz "
                      f"internal, {e['steps_per_s'] / 1e6:.2f} M steps/s)", "", None))
     e = res["end_to_end"]
-    for name in ("sawtooth", "sawtooth_newmark_3e-4"):
+    for name in ("sawtooth", "sawtooth_newmark_3e-4", "sawtooth_exact_contact"):
         rows.append((f"{labels[name]} / exact solver", f"{e[name]['seconds'] / e['sawtooth_exact']['seconds']:.1f}x",
                      "", None))
     ratio = res["fault_noise_over_constant"]

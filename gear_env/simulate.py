@@ -455,13 +455,14 @@ def _run_coupled(drive: _Drive, mix: np.ndarray, count: int, block_steps: int | 
     return np.concatenate(outputs, axis=-1), {"load": drive.outputs()["load"]} | signals
 
 
-def _period_nodes(drive: _Drive, b: int, s: Scenario, phase0: float) -> tuple[np.ndarray, float]:
-    """Phases over one period of scenario b's Kg and manufacturing errors from phase0, about one internal
-    step apart at its starting speed, and that step [s]."""
+def _period_nodes(drive: _Drive, b: int, s: Scenario, phase0: float, cycles: int = 1) -> tuple[np.ndarray, float]:
+    """Phases over one period of scenario b's Kg and manufacturing errors from phase0 (its smallest multiple of
+    at least ``cycles`` mesh cycles), about one internal step apart at its starting speed, and that step [s]."""
     gb = s.transmission.gearbox
     period = drive.meshes[b].period
     if s.errors is not None:  # the errors repeat with the revolutions of both wheels
         period = math.lcm(period, gb.pinion_teeth, gb.wheel_teeth)
+    period *= math.ceil(cycles / period)
     rate = gb.pinion_teeth * drive.speed[b, 0] / 60.0  # mesh cycles per second at index 0
     n = max(1, math.ceil(period / (rate * drive.timeline.dt)))
     return phase0 + np.arange(n + 1) * (period / n), period / (n * rate)
@@ -479,6 +480,10 @@ STEADY_CONTACT_ITERATIONS = 8
 STEADY_CONTACT_TOLERANCE = 1e-3
 """Change of the state over a period, relative to the state, at which the periodic state is taken as found."""
 
+STEADY_CONTACT_CYCLES = 40
+"""Fewest mesh cycles the contact law's periodic state is sought over (whole periods): over one cycle
+I - Phi is nearly singular on a lightly damped mode, and the quasi-Newton step overshoots along it."""
+
 
 def _steady_contact(linear: ExactSystems, drive: _Drive, b: int, s: Scenario, phase0: float, torque: float,
                     state) -> np.ndarray:
@@ -492,7 +497,7 @@ def _steady_contact(linear: ExactSystems, drive: _Drive, b: int, s: Scenario, ph
     STEADY_CONTACT_ITERATIONS periods, or at the first step that does not shrink the residual, keeping the
     best state (a rattling broken tooth may have no single periodic state).
     """
-    phase, h = _period_nodes(drive, b, s, phase0)
+    phase, h = _period_nodes(drive, b, s, phase0, STEADY_CONTACT_CYCLES)
     error = drive.error(phase, b)
     gb = s.transmission.gearbox
     basis, vecs, inv = linear.basis_map(b, state)

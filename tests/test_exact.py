@@ -227,6 +227,17 @@ def test_the_steady_start_leaves_no_start_up_transient(fault):
     assert np.all(np.sqrt(np.mean((run - ref) ** 2, axis=1)) < 1e-4 * np.sqrt(np.mean(ref**2, axis=1)))
 
 
+def test_the_contact_law_starts_steady_on_the_clean_task():
+    """The paper's stage as the clean task has it (no errors, no mesh damping: Kg's period is one mesh cycle,
+    over which I - Phi is nearly singular on the 537 Hz mode), 15 N m: started steady 0.01 s before t = 0
+    the output is within 1e-3 RMS of a static start 2 s before (measured 7.6e-5; sought over one cycle the
+    quasi-Newton step overshot and left 4 % of the mode ringing)."""
+    base = dict(load=ConstantLoad(15.0), duration_s=0.1, sensor=Sensor(channels=("y1",)))
+    ref = simulate(Scenario(**base, solver=SolverSettings(warmup_s=2.0, start="static"))).acceleration
+    run = simulate(Scenario(**base, solver=SolverSettings(warmup_s=0.01))).acceleration
+    assert np.sqrt(np.mean((run - ref) ** 2)) < 1e-3 * np.sqrt(np.mean(ref**2))
+
+
 def test_newmark_starts_steady_from_the_exact_periodic_state():
     """Newmark started in the linear mesh's periodic state (the exact propagator's, converted to its modal
     coordinates) 0.01 s before t = 0 is within 1e-3 RMS of Newmark started static 2 s before (measured 1.2e-4:
