@@ -12,14 +12,17 @@ be <= 0 the gears are apart and F = 0. Each combination of touching springs
 (a mode) is a linear system with stiffness K = the sum of their k_j, mesh
 damping c_m if any touches, and the forcing w = K e + sum k_j g_j + c_m e'
 along the mesh, which the exact solver propagates like the linear mesh
-(``exact``: e and the gaps linear over a sub-step). A mode changes where
-delta - e crosses a gap or F crosses zero: after each sub-step the mode the
-state calls for is checked, and where it differs the crossing is bisected
-to 2^-BISECTIONS of a step and the state carried into the new mode's
-eigenbasis there. Between events and stiffness switches the propagation is
-exact, so the accuracy is set by the gaps' linear interpolation over a step
-and by events shorter than a step, which are missed: ``tests/test_contact.py``
-checks it against converged Newmark runs with the same law.
+(``exact``), with the torque and e linear and w quadratic over a sub-step
+(through its values at both ends and the middle: the gaps curve, and a
+linear w left 0.7 % RMS at the default grid). A mode changes where delta - e
+crosses a gap or F crosses zero: after each sub-step the mode the state calls
+for is checked, and where it differs the crossing is located by BISECTIONS
+halvings on the cubic through delta and delta' at both ends, the state is
+carried there exactly and into the new mode's eigenbasis. Between events and
+stiffness switches the propagation is exact, so the accuracy is set by the
+gaps' interpolation, the located events and events shorter than a step,
+which are missed: ``tests/test_contact.py`` checks it against ``solve_ivp``
+and converged Newmark runs with the same law.
 
 The free level (no spring touches, no mesh damping) needs mass damping:
 with alpha = 0 the gears' relative rotation has a double zero eigenvalue
@@ -43,7 +46,7 @@ from gear_env.physics.params import Gearbox
 __all__ = ["BISECTIONS", "MAX_EVENTS_PER_STEP", "ContactSystems", "contact_segments"]
 
 BISECTIONS = 30
-"""Halvings that place a contact event within a step: 2^-30 of it (1e-14 s on the default grid)."""
+"""Halvings that place a contact event on the cubic within a sub-step: to 2^-30 of it."""
 
 MAX_EVENTS_PER_STEP = 16
 """Mode changes located within one step; past them (a chattering contact) the step ends in its current mode."""
