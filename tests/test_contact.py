@@ -37,6 +37,7 @@ from gear_env.physics.dynamics import (
     mesh_vector,
     torque_direction,
 )
+from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.exact_contact import ContactSystems
 from gear_env.physics.newmark import newmark_batch
 
@@ -276,13 +277,18 @@ def test_contact_needs_the_quasi_static_motor_and_mass_damping_for_the_exact_sol
         Scenario(motor_model="coupled")
 
 
-def test_exact_with_contact_matches_converged_newmark_on_a_loaded_stage():
+@pytest.mark.parametrize("errors", [False, True], ids=["perfect gears", "manufacturing errors"])
+def test_exact_with_contact_matches_converged_newmark_on_a_loaded_stage(errors):
     """Third route, through ``simulate``: the paper's stage (mesh damping 0.05) under 20 N m, where the pairs
-    off their path engage early and late every mesh cycle. The exact solver on its default grid is within 0.2 %
-    RMS of Newmark at max_frequency_error = 1e-6 (measured 0.06 %; Newmark at its default 5e-5 is 0.006 %
-    from the same reference), both started in the contact law's periodic state."""
+    off their path engage early and late every mesh cycle, with perfect gears and with run-out, pitch and
+    profile errors (the transmission error's force in the law). The exact solver on its default grid is within
+    0.2 % RMS of Newmark at max_frequency_error = 1e-6 (measured 0.056 % and 0.058 %; 0.012 %, 0.0025 % at 2 x
+    and 4 x the grid: second order), both started in the contact law's periodic state."""
+    rng = np.random.default_rng(0)
+    e = ManufacturingErrors(pinion_runout_m=5e-6, wheel_runout_m=8e-6, profile_errors_m=(1e-6,),
+                            profile_phases_rad=(0.3,), pinion_pitch_errors_m=tuple(rng.normal(0, 2e-6, 20)))
     base = Scenario(load=ConstantLoad(20.0), duration_s=0.05, sensor=Sensor(channels=("y1", "x2"), snr_dB=None),
-                    transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)))
+                    transmission=Transmission(gearbox=Gearbox(mesh_damping_ratio=0.05)), errors=e if errors else None)
     exact = simulate(replace(base, solver=SolverSettings(warmup_s=0.02))).acceleration
     newmark = simulate(replace(base, solver=SolverSettings(method="newmark", warmup_s=0.02, start="steady",
                                                            max_frequency_error=1e-6))).acceleration
