@@ -139,6 +139,11 @@ BAD_RECIPES = [
     ("[features.swvd]\nkind = 'swvd'\nn_freqs = 255\n", r"\[features.swvd\] WignerVille.n_freqs = 255 must be even"),
     ("[features.swvd]\nkind = 'swvd'\nwidth = 3\n", r"\[features.swvd\] WignerVille: unknown key 'width'"),
     ("[features.o]\nkind = 'order'\n", r"features.o.revolutions is required"),
+    ("[sampler]\nduration_s = 0.05\n[features.o]\nkind = 'order'\nrevolutions = 40\n",
+     r"features.o.revolutions = 40 exceeds the 0 whole pinion revolutions a window of split 'train' may hold "
+     r"\(0.05 s at 1167 rpm, the motor's speed under the sampler's largest torque\): it needs longer windows"),
+    ("[sampler]\nduration_s = 0.25\n[features.o]\nkind = 'order'\nrevolutions = 5\n",
+     r"features.o.revolutions = 5 exceeds the 4 whole pinion revolutions .*: at most 4, or longer windows"),
     ("seed = [\n", r"not valid TOML"),
 ]
 

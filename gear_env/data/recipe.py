@@ -47,6 +47,7 @@ import numpy as np
 
 from gear_env.features import STFT, EnvelopeSpectrum, OrderSpectrum, Spectrum, SynchronousAverage, WignerVille
 from gear_env.physics.geometry import GearDesign, MotorNameplate, rig
+from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.sampler import ScenarioSampler
 from gear_env.serialize import from_dict, to_dict
 
@@ -208,11 +209,32 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
         except (ValueError, TypeError) as err:
             raise RecipeError(f"{where}: [features.{fname}] {err}") from None
         params[fname] = {"kind": kind} | args
+    for fname, param in params.items():
+        if param["kind"] in ANGLE_KINDS:
+            for split, spec in splits.items():
+                fewest, speed = _fewest_revolutions(spec.sampler)
+                if param["revolutions"] > fewest:
+                    allowed = f"at most {fewest}, or" if fewest else "it needs"
+                    raise RecipeError(
+                        f"{where}: features.{fname}.revolutions = {param['revolutions']} exceeds the {fewest} whole "
+                        f"pinion revolutions a window of split {split!r} may hold ({spec.sampler.duration_s:g} s at "
+                        f"{speed:.0f} rpm, the motor's speed under the sampler's largest torque): {allowed} longer "
+                        "windows (sampler.duration_s)")
     if not features and not store_signals:
         raise RecipeError(f"{where}: features is empty and store_signals is false: nothing to store")
     return Recipe(name=name, description=description, seed=seed, chunk_size=chunk_size,
                   store_signals=store_signals, splits=splits, features=features, feature_params=params,
                   text=text, sha256=hashlib.sha256(text.encode()).hexdigest())
+
+
+def _fewest_revolutions(sampler: ScenarioSampler) -> tuple[int, float]:
+    """(whole pinion revolutions, speed [rpm]) of the slowest window the sampler can draw: the motor's running
+    speed under its largest torque, from the pulse at t = 0 to the last sample."""
+    tr = sampler.transmission
+    torque = motor_torque_from_load(sampler.max_peak_Nm * sampler.torque_unit_Nm, tr.gearbox, sampler.load_side)
+    speed = float(running_speed(tr.motor, torque))
+    last_s = (round(sampler.duration_s * sampler.sample_rate_Hz) - 1) / sampler.sample_rate_Hz
+    return int(np.floor(last_s * speed / 60.0)), speed
 
 
 def _with_rig(where: str, key: str, sampler: dict) -> dict:
