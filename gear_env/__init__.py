@@ -25,6 +25,9 @@ from gear_env.realism import Realism
 from gear_env.sampler import ScenarioSampler
 from gear_env.scenario import Scenario, Sensor, SolverSettings
 from gear_env.simulate import Response, simulate, simulate_batch
+from gear_env.threading_layer import preload_tbb
+
+preload_tbb()  # before the first parallel kernel (none runs at import): numba then takes TBB, which survives a fork
 
 __all__ = [
     "ConstantLoad",

@@ -1,6 +1,7 @@
 """Gymnasium environments: both checkers, determinism, vector = sync, replay, SB3 smoke, errors, memory."""
 
 import hashlib
+import platform
 import subprocess
 import sys
 import tracemalloc
@@ -14,6 +15,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import gear_env  # noqa: F401 - registers the envs
+from gear_env import Scenario, SolverSettings, simulate
 from gear_env.data import build_dataset
 from gear_env.envs import OBSERVATION_KINDS, register_envs
 
@@ -96,6 +98,29 @@ def test_same_seed_same_rollout_in_this_and_another_process(env_id):
     assert child.stdout.strip() == a
 
 
+def test_async_vector_env_runs_after_a_simulation_in_the_parent():
+    """gymnasium's AsyncVectorEnv forks (multiprocessing's default on Linux); numba's GNU OpenMP pool aborted
+    every child once a kernel had run in the parent. On TBB (``gear_env.threading_layer``) the children run
+    and give what the sync vector env gives."""
+    import numba
+
+    simulate(Scenario(duration_s=0.01, solver=SolverSettings(warmup_s=0.005)))
+    if sys.platform == "linux" and platform.machine() == "x86_64":  # where the tbb wheel is a dependency
+        assert numba.threading_layer() == "tbb"
+    kwargs = dict(num_envs=2, sampler=FAST, observation="spectrum")
+    envs = {mode: gym.make_vec("gear_env:GearDiagnosis-v0", vectorization_mode=mode, **kwargs)
+            for mode in ("async", "sync")}
+    try:
+        first = {mode: env.reset(seed=3)[0] for mode, env in envs.items()}
+        np.testing.assert_array_equal(first["async"], first["sync"])
+        steps = {mode: env.step(np.array([1, 0])) for mode, env in envs.items()}
+        for x, y in zip(steps["async"][:4], steps["sync"][:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+    finally:
+        for env in envs.values():
+            env.close()
+
+
 def test_native_vector_env_equals_sync_vector_env():
     kwargs = dict(num_envs=3, sampler=FAST, observation="swvd")
     native = gym.make_vec("gear_env:GearDiagnosis-v0", vectorization_mode="vector_entry_point", **kwargs)
@@ -135,7 +160,6 @@ def test_replay_mode_serves_stored_episodes_and_passes_the_checkers(quick_datase
     # The episode is the stored sample the seed's first draw picks, and nothing else draws from it.
     from gymnasium.utils import seeding
 
-    from gear_env import Scenario
     from gear_env.data import open_split
 
     split = open_split(quick_dataset, "train")

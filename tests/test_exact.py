@@ -144,9 +144,10 @@ def test_the_exact_grid_is_converged_for_any_sensor_rate_and_the_presets_corners
     same solution on a 4 x finer grid (whose own error is about 16 x smaller), for sensor rates from 2 kHz and the
     realistic preset's stiffest and softest gear stages (its masses and stiffness ranges' ends). At a 2 kHz sensor
     the old fixed 4 x grid was 5.7 % off. The linear mesh under the sawtooth; the contact law (the default)
-    under a constant 20 N m, where the paper's undamped mesh parts 5-8 % of the time (measured 0.01-0.26 %;
-    under a sawtooth the parting gears rattle, see the next test)."""
-    g = Gearbox(**structure)
+    under a constant 20 N m, the paper's stage with the preset's lowest mesh damping ratio, 0.02 (measured
+    0.01-0.09 %). Undamped (the paper's own, which the preset never draws) its mesh parts 5-8 % of the time
+    there and the parting gears rattle: 0.05-0.8 % off (see the next test)."""
+    g = Gearbox(**(({"mesh_damping_ratio": 0.02} if contact else {}) | structure))
     s = Scenario(transmission=Transmission(gearbox=g), load=ConstantLoad(20.0) if contact else SawtoothLoad(),
                  fault=ToothCrack(severity=0.5), duration_s=0.1,
                  sensor=Sensor(sample_rate_Hz=fs, channels=("y1", "x2")),
