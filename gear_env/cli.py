@@ -33,27 +33,36 @@ def _simulate(args: argparse.Namespace) -> int:
 
     path = Path(args.scenario)
     scenario = Scenario.from_json(path.read_text())
-    r = simulate(scenario)
-    arrays = {
-        "time_s": r.time_s,
-        "load_Nm": r.load_Nm,
-        "motor_torque_Nm": r.motor_torque_Nm,
-        "speed_rpm": r.speed_rpm,
-        "mesh_phase": r.mesh_phase,
-        "mesh_stiffness_N_per_m": r.mesh_stiffness_N_per_m,
-        "acceleration": r.acceleration,
-        "channels": np.array(scenario.sensor.channels),
-        "tacho_times_s": r.tacho_times_s,
-        "internal_rate_Hz": np.float64(r.internal_rate_Hz),
-        "scenario_json": np.array(scenario.to_json(indent=None)),
-        "labels_json": np.array(json.dumps(scenario.labels)),
-    }
     out = Path(args.out)
+    if out.is_dir():
+        raise ValueError(f"--out = {out} is a folder: give the .npz file to write")
     out.parent.mkdir(parents=True, exist_ok=True)
-    # Write next to the target, then rename: a crash never leaves a half-written file.
+    # The file is written next to the target, then renamed: a crash never leaves a half-written file. It is
+    # opened before simulating, so a folder that takes no file fails at once, not after the simulation.
     with tempfile.NamedTemporaryFile(dir=out.parent, prefix=f".{out.name}.", delete=False) as tmp:
-        np.savez(tmp, **arrays)
-    os.replace(tmp.name, out)
+        pass
+    try:
+        r = simulate(scenario)
+        arrays = {
+            "time_s": r.time_s,
+            "load_Nm": r.load_Nm,
+            "motor_torque_Nm": r.motor_torque_Nm,
+            "speed_rpm": r.speed_rpm,
+            "mesh_phase": r.mesh_phase,
+            "mesh_stiffness_N_per_m": r.mesh_stiffness_N_per_m,
+            "acceleration": r.acceleration,
+            "channels": np.array(scenario.sensor.channels),
+            "tacho_times_s": r.tacho_times_s,
+            "internal_rate_Hz": np.float64(r.internal_rate_Hz),
+            "scenario_json": np.array(scenario.to_json(indent=None)),
+            "labels_json": np.array(json.dumps(scenario.labels)),
+        }
+        with open(tmp.name, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp.name, out)
+    finally:
+        if os.path.exists(tmp.name):
+            os.unlink(tmp.name)
     print(f"{path} -> {out}: {r.acceleration.shape[1]} samples x {len(scenario.sensor.channels)} channels "
           f"{scenario.sensor.channels}, mean mesh frequency {r.mean_mesh_frequency_Hz:.1f} Hz, "
           f"labels {json.dumps(scenario.labels)}")
@@ -160,7 +169,7 @@ def _diagnose(args: argparse.Namespace) -> int:
     try:
         speed: float | np.ndarray = float(args.shaft_speed)
     except ValueError:
-        speed = read_record(args.shaft_speed, 0)  # a file of tachometer pulse times [s]
+        speed = read_record(args.shaft_speed, 0, "--shaft-speed")  # a file of tachometer pulse times [s]
     result = diagnose(read_record(args.signal, args.channel), fs_Hz=args.fs, teeth=teeth, shaft_speed=speed,
                       model_dir=args.model)
     if args.json:
@@ -286,6 +295,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (ValueError, OSError) as err:  # bad input or path: one clear line, no traceback
         print(f"gear-env: error: {err}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("gear-env: error: out of memory: the run needs more than this machine has (shorten the duration, "
+              "lower the sample rate or use fewer scenarios at once)", file=sys.stderr)
         return 2
 
 

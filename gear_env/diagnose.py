@@ -22,11 +22,12 @@ from gear_env.serialize import from_dict
 __all__ = ["diagnose", "read_record"]
 
 
-def read_record(path: str | Path, channel: int | str = 0) -> np.ndarray:
-    """One channel of a CSV (columns, optional header row) or NPY ((n,) or (n, channels)) file."""
+def read_record(path: str | Path, channel: int | str = 0, what: str = "SIGNAL") -> np.ndarray:
+    """One channel of a CSV (columns, optional header row) or NPY ((n,) or (n, channels)) file; ``what`` names
+    the argument it came from in errors."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"SIGNAL = {path} does not exist")
+        raise ValueError(f"{what} = {path} does not exist")
     if path.suffix.lower() == ".npy":
         data = np.load(path, allow_pickle=False)
         if data.ndim == 1:

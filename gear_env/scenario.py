@@ -214,6 +214,19 @@ class Scenario(Serializable):
                 f"Scenario.duration_s = {self.duration_s!r} gives fewer than 2 samples at "
                 f"sensor.sample_rate_Hz = {self.sensor.sample_rate_Hz!r}"
             )
+        if self.num_samples > MAX_SAMPLES:
+            raise ValueError(
+                f"Scenario.duration_s = {self.duration_s!r} at sensor.sample_rate_Hz = {self.sensor.sample_rate_Hz!r} "
+                f"gives {self.num_samples} samples; at most {MAX_SAMPLES} (about 1 GB per channel and signal): "
+                "shorten the duration or lower the rate"
+            )
+        f_load = self.load.characteristic_frequency_Hz
+        if f_load is not None and f_load > 0.5 * self.sensor.sample_rate_Hz:
+            raise ValueError(
+                f"Scenario.load = {self.load!r} varies at {f_load:g} Hz, above half the sample rate "
+                f"({0.5 * self.sensor.sample_rate_Hz:g} Hz): the drive follows the load at the output samples, so "
+                "it would alias away; at most half of sensor.sample_rate_Hz"
+            )
         if self.solver.method == "exact" and _top_mode_Hz(self.transmission.gearbox) > self.solver.max_mode_Hz:
             raise ValueError(
                 f"Scenario.transmission.gearbox has its highest eigenfrequency at "
@@ -353,6 +366,10 @@ def _filter_span(factor: int, sample_rate_Hz: float) -> int:
     """The anti-alias filters' span in internal samples (a Decimator built once per grid, not per scenario)."""
     return Decimator(factor, sample_rate_Hz, 10**9, 2).span
 
+
+MAX_SAMPLES = 2**27
+"""Output samples above which a scenario is refused before anything is allocated (its signals would take
+about 1 GB each)."""
 
 MAX_NEWMARK_STEPS_PER_SAMPLE = 4096
 """Newmark steps per output sample above which a scenario is refused: its run would take hours (the

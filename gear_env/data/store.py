@@ -90,6 +90,11 @@ def _probe_shapes(recipe: Recipe) -> dict[str, tuple[tuple[int, ...], dict[str, 
     return out
 
 
+MANIFEST_KEYS = ("package", "package_version", "recipe_name", "recipe_text", "recipe_sha256", "seed", "chunk_size",
+                 "splits", "channels", "sample_rate_Hz", "duration_s", "features", "created", "complete")
+"""The keys every dataset's manifest has from its creation on."""
+
+
 class Store:
     """A dataset folder being built or read."""
 
@@ -112,6 +117,11 @@ class Store:
         root = zarr.open_group(str(path), mode=mode)
         if "manifest" not in root.attrs:
             raise ValueError(f"{path} is a Zarr store but not a gear-env dataset (no manifest)")
+        manifest = root.attrs["manifest"]
+        missing = [k for k in MANIFEST_KEYS if not isinstance(manifest, dict) or k not in manifest]
+        if missing:
+            raise ValueError(f"{path}: the dataset's manifest lacks {', '.join(missing)}: damaged or edited; rebuild "
+                             "it (gear-env dataset build RECIPE --out DIR --overwrite)")
         return cls(path, root)
 
     @classmethod

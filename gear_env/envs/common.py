@@ -60,7 +60,10 @@ class Diagnosis:
             raise ValueError(f"classes = {classes!r} must be one of {list(CLASS_SETS)}")
         self.classes = CLASS_SETS[classes]
         k = len(self.classes)
-        cost = default_costs(self.classes) if costs is None else np.asarray(costs, dtype=float)
+        try:
+            cost = default_costs(self.classes) if costs is None else np.asarray(costs, dtype=float)
+        except (TypeError, ValueError):
+            cost = np.full((0, 0), np.nan)  # not numbers: refused below with the others
         if cost.shape != (k, k) or not np.all(np.isfinite(cost)) or np.any(cost < 0):
             raise ValueError(f"costs must be a {k} x {k} matrix of finite, non-negative numbers; got {costs!r}")
         self.costs = cost

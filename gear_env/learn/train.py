@@ -141,9 +141,28 @@ def load_model(out: str | Path) -> tuple[FeatureClassifier, dict[str, Any]]:
     out = Path(out)
     if not (out / "model.pt").is_file() or not (out / "config.json").is_file():
         raise ValueError(f"{out} holds no saved model (model.pt and config.json)")
-    record = json.loads((out / "config.json").read_text())
+    try:
+        record = json.loads((out / "config.json").read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(f"{out / 'config.json'} is not the JSON save_model writes: {err}") from None
+    for section, keys in _RECORD_KEYS.items():
+        missing = [k for k in keys if not isinstance(record, dict) or not isinstance(record.get(section), dict)
+                   or k not in record[section]]
+        if missing:
+            raise ValueError(f"{out / 'config.json'} lacks {section}.{', '.join(missing)}: not a record save_model "
+                             "wrote (or an edited one); retrain or restore it")
     cfg = record["config"]
     model = FeatureClassifier(tuple(cfg["input_shape"]), len(cfg["classes"]))
-    model.load_state_dict(torch.load(out / "model.pt", map_location="cpu", weights_only=True))
+    try:
+        state = torch.load(out / "model.pt", map_location="cpu", weights_only=True)
+        model.load_state_dict(state)
+    except Exception as err:  # noqa: BLE001 - torch raises several kinds for a damaged file; all mean the same
+        raise ValueError(f"{out / 'model.pt'} cannot be read as this model's weights "
+                         f"({type(err).__name__}: {str(err)[:200]}): truncated or from another model") from None
     model.eval()
     return model, record
+
+
+_RECORD_KEYS = {"config": ("input_shape", "classes"),
+                "signal": ("feature_params", "sample_rate_Hz", "teeth", "window_samples")}
+"""What ``load_model``'s callers read from a record."""
