@@ -23,6 +23,7 @@ from gear_env.data import build_dataset, load_recipe, open_split
 from gear_env.data.recipe import RECIPES
 from gear_env.learn import train_classifier
 from gear_env.learn.train import load_split, predict
+from gear_env.progress import progress_bar
 
 __all__ = ["PRESETS", "run_benchmark"]
 
@@ -59,10 +60,14 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     data = out / "data"
-    store = build_dataset(recipe, data, workers=workers)
+    log(f"[1/3] dataset: {recipe.name} into {data}")
+    with progress_bar(recipe.stem) as progress:
+        store = build_dataset(recipe, data, workers=workers, progress=progress)
     build_s = time.perf_counter() - t0
     features = list(store.manifest["features"])
     rows, records, first_models = {}, {}, {}
+    log(f"[2/3] classifiers: {len(features)} features x {len(cfg['seeds'])} seeds, {cfg['epochs']} epochs each "
+        f"(dataset {build_s:.0f} s)")
     t1 = time.perf_counter()
     for feature in features:
         per_seed = []
@@ -80,6 +85,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
                          "parameters": per_seed[0]["parameters"],
                          "train_samples_per_s": float(np.mean([r["train_samples_per_s"] for r in per_seed]))}
     train_s = time.perf_counter() - t1
+    log(f"[3/3] agents: PPO on both envs x {len(cfg['seeds'])} seeds (classifiers {train_s:.0f} s)")
     t2 = time.perf_counter()
     agents = _agents(load_recipe(recipe), data, cfg, log)
     agents_s = time.perf_counter() - t2

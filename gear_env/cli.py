@@ -92,23 +92,12 @@ def _sample(args: argparse.Namespace) -> int:
 
 
 def _dataset_build(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from gear_env.data import build_dataset
+    from gear_env.progress import progress_bar
 
-    bars = []
-
-    def progress(done: int, total: int) -> None:
-        if not bars:  # a resumed build starts part-way
-            bars.append(tqdm(total=total, initial=done, unit="sample", dynamic_ncols=True, desc=Path(args.recipe).stem))
-        bars[0].update(done - bars[0].n)
-
-    try:
+    with progress_bar(Path(args.recipe).stem) as progress:
         store = build_dataset(args.recipe, args.out, workers=args.workers, scheduler=args.scheduler,
                               overwrite=args.overwrite, progress=progress)
-    finally:
-        for bar in bars:
-            bar.close()
     print(f"{store.path}: complete = {store.complete} ({store.manifest['splits']})")
     return 0
 
@@ -150,8 +139,9 @@ def _benchmark(args: argparse.Namespace) -> int:
 
     result = run_benchmark(args.out, "full" if args.full else "quick", workers=args.workers)
     print(markdown(result))
-    print(f"dataset {result['build_s']:.0f} s, training {result['train_s']:.0f} s; results.json, results.md and "
-          f"figures in {args.out}")
+    total = result["build_s"] + result["train_s"] + result["agents_s"]
+    print(f"dataset {result['build_s']:.0f} s, classifiers {result['train_s']:.0f} s, agents "
+          f"{result['agents_s']:.0f} s (total {total:.0f} s); results.json, results.md and figures in {args.out}")
     return 0
 
 

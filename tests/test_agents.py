@@ -113,7 +113,12 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     recipe.write_text(text)
     small = {"seeds": (0, 1), "epochs": 3, "agent_steps": 256, "agent_episodes": 16, "active_steps": 64,
              "active_episodes": 4}
-    result = run_benchmark(tmp_path / "bench", "quick", recipe=recipe, workers=1, settings=small, log=lambda *_: None)
+    lines = []
+    result = run_benchmark(tmp_path / "bench", "quick", recipe=recipe, workers=1, settings=small, log=lines.append)
+    stages = [line for line in lines if line.startswith("[")]
+    assert [line[:4] for line in stages] == ["[1/3", "[2/3", "[3/3"], stages  # a line per stage, in order
+    assert "tiny" in capsys.readouterr().err  # the dataset's progress bar
+    assert result["agents_s"] > 0.0
     assert set(result["features"]) == {"spectrum", "envelope", "stft", "swvd", "order"}
     assert len(result["agents"]) == 2
     for row in result["agents"].values():
