@@ -18,11 +18,13 @@ class Args:
     model: str = "results/models/swvd"
     """a folder written by agents/train_classifier.py"""
     dataset: str = "results/data/quick"
+    """a built dataset folder with the model's feature"""
     split: str = "test"
+    """the split to evaluate on"""
 
 
 def main(argv: list[str] | None = None) -> dict:
-    args = parse_args(Args, argv, __doc__.splitlines()[0])
+    args = parse_args(Args, argv, __doc__)
     model, record = load_model(args.model)
     cfg = record["config"]
     x, y, classes, _ = load_split(args.dataset, args.split, cfg["feature"], cfg["target"])

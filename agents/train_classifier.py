@@ -29,10 +29,15 @@ class Args:
     out: str = "results/models/swvd"
     """where model.pt, config.json and the TensorBoard logs go"""
     seed: int = 0
+    """seeds the initial weights, the batch order and the label permutation"""
     epochs: int = 15
+    """passes over the training split"""
     batch_size: int = 32
+    """samples per optimizer step"""
     lr: float = 2e-3
+    """Adam's learning rate"""
     train_split: str = "train"
+    """the split the model learns from"""
     eval_splits: str = "validation,test"
     """comma-separated splits evaluated after training"""
     shuffle_labels: bool = False
@@ -40,7 +45,7 @@ class Args:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    args = parse_args(Args, argv, __doc__.splitlines()[0])
+    args = parse_args(Args, argv, __doc__)
     from torch.utils.tensorboard import SummaryWriter
 
     out = Path(args.out)

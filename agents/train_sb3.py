@@ -30,6 +30,7 @@ class Args:
     algo: str = "ppo"
     """ppo or dqn"""
     observation: str = "spectrum"
+    """the observation kind: swvd, stft, spectrum, envelope or order"""
     dataset: str = ""
     """GearDiagnosis-v0 only: replay episodes from this dataset (train split) instead of simulating"""
     eval_split: str = "test"
@@ -39,9 +40,13 @@ class Args:
     max_windows: int = 3
     """GearActiveDiagnosis-v0: the budget"""
     timesteps: int = 4096
+    """environment steps to train for"""
     eval_episodes: int = 200
+    """episodes of the final evaluation"""
     seed: int = 0
-    out: str = "results/agents/ppo"
+    """seeds the env and the agent"""
+    out: str = ""
+    """folder for the model, its config and the evaluation; '' means results/agents/ENV-ALGO-OBSERVATION"""
 
 
 def make_env(args: Args, split: str | None = None) -> gym.Env:
@@ -56,9 +61,9 @@ def make_env(args: Args, split: str | None = None) -> gym.Env:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    args = parse_args(Args, argv, __doc__.splitlines()[0])
+    args = parse_args(Args, argv, __doc__)
     env = make_env(args)
-    out = Path(args.out)
+    out = Path(args.out or f"results/agents/{args.env}-{args.algo}-{args.observation}")
     model = make_agent(env, args.algo, args.seed, tensorboard_log=str(out / "tensorboard"))
     model.learn(total_timesteps=args.timesteps)
     result = {"args": dataclasses.asdict(args),

@@ -197,3 +197,19 @@ def easy_signals(tmp_path_factory) -> Path:
     recipe.write_text(EASY.replace('chunk_size = 16', 'chunk_size = 16\nstore_signals = true'))
     build_dataset(recipe, base / "data", workers=1)
     return base / "data"
+
+
+@pytest.mark.parametrize("name", ["train_classifier", "train_sb3", "evaluate"])
+def test_agents_help_shows_each_flag_with_its_docstring_and_default(name, capsys):
+    import dataclasses
+
+    module = runpy.run_path(str(ROOT / "agents" / f"{name}.py"), run_name="agents")
+    with pytest.raises(SystemExit) as stop:
+        module["main"](["--help"])
+    assert stop.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help lines
+    assert "python agents/" in text  # the script's examples
+    for field in dataclasses.fields(module["Args"]):
+        assert f"--{field.name.replace('_', '-')}" in text
+        if field.type != "bool":
+            assert f"(default: {field.default!r})" in text or f"(default: {field.default})" in text, field.name
