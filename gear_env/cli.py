@@ -32,7 +32,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from gear_env.simulate import simulate
 
     path = Path(args.scenario)
-    scenario = Scenario.from_json(path.read_text())
+    try:
+        scenario = Scenario.from_json(path.read_text())
+    except ValueError as err:  # malformed JSON or fields, undecodable bytes: name the file
+        raise ValueError(f"{path}: {err}") from None
     out = Path(args.out)
     if out.is_dir():
         raise ValueError(f"--out = {out} is a folder: give the .npz file to write")
@@ -80,7 +83,10 @@ def _sample(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed = {args.seed} must be >= 0")
     sampler = ScenarioSampler()
     if args.sampler:
-        sampler = ScenarioSampler.from_dict(json.loads(Path(args.sampler).read_text()))
+        try:
+            sampler = ScenarioSampler.from_dict(json.loads(Path(args.sampler).read_text()))
+        except ValueError as err:  # malformed JSON (json's error is a ValueError) or fields: name the file
+            raise ValueError(f"--sampler {args.sampler}: {err}") from None
     rng = np.random.default_rng(args.seed)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -151,3 +151,23 @@ def test_running_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(simulate_module, "simulate", exhausted)
     assert "out of memory" in _cli_error(["simulate", str(scenario), "--out", str(tmp_path / "r.npz")], capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]  # no temporary file left
+
+
+@pytest.mark.parametrize("content", [b"\x00\x01binary", b"\xff\xfe\xfa", b'{"load": '], ids=["binary", "not utf-8",
+                                                                                              "truncated JSON"])
+def test_garbage_scenario_and_sampler_files_are_named(content, tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_bytes(content)
+    assert f"{bad}: " in _cli_error(["simulate", str(bad), "--out", str(tmp_path / "r.npz")], capsys)
+    assert f"--sampler {bad}: " in _cli_error(["sample", "--n", "1", "--seed", "0", "--sampler", str(bad), "--out",
+                                               str(tmp_path / "s")], capsys)
+
+
+def test_vector_env_actions_of_the_wrong_shape_are_refused():
+    envs = gym.make_vec("gear_env:GearDiagnosis-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        sampler={"duration_s": 0.05, "solver": {"warmup_s": 0.05}}, observation="spectrum")
+    envs.reset(seed=0)
+    for actions in (np.array([1, 0, 1]), np.array([[1], [0]]), np.int64(1)):
+        with pytest.raises(ValueError, match=r"actions has shape .*; this vector env takes one action per "
+                                             r"sub-environment, shape \(2,\)"):
+            envs.step(actions)

@@ -199,6 +199,9 @@ class GearDiagnosisVectorEnv(VectorEnv):
         if self._rngs is None:
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(actions)
+        if actions.shape != (self.num_envs,):
+            raise ValueError(f"actions has shape {actions.shape}; this vector env takes one action per "
+                             f"sub-environment, shape ({self.num_envs},)")
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {}
