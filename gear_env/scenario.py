@@ -73,10 +73,11 @@ class SolverSettings(Serializable):
             discarded [s].
         start: how the run starts ``warmup_s`` before t = 0: ``"static"`` (at rest in the static deflection
             under the mean Kg; its transient decays with the slowest mode, 0.04-0.38 s over the realistic
-            preset), ``"steady"`` (the linear mesh's periodic solution at the starting speed, torque and phase
-            over a whole period of Kg and the manufacturing errors, from the exact propagator, so a constant
-            load has no start-up transient at all; what remains under a varying load is the response to its
-            variation, and with ``contact`` what the contact law changes, which decays in the warm-up)
+            preset), ``"steady"`` (the periodic solution at the starting speed, torque and phase over whole
+            periods of Kg and the manufacturing errors, from the exact propagator: the linear mesh's in one
+            linear solve, the contact law's by quasi-Newton steps from it; a constant load then leaves no
+            start-up transient above 1e-3 of the RMS, a varying one the response to its variation, and a
+            rattling broken tooth, which has no single periodic state, the linear mesh's start)
             or ``"auto"`` (the default: steady with the exact solver, static with Newmark).
         max_mode_Hz: the highest eigenfrequency (of the stiffest system, Kg =
             Kgmax) the exact solver's grid is built for [Hz]; a gearbox above it
