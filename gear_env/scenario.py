@@ -77,7 +77,7 @@ class SolverSettings(Serializable):
             periods of Kg and the manufacturing errors, from the exact propagator: the linear mesh's in one
             linear solve, the contact law's by quasi-Newton steps from it; a constant load then leaves no
             start-up transient above 1e-3 of the RMS, a varying one the response to its variation, and a
-            rattling broken tooth, which has no single periodic state, the linear mesh's start)
+            rattling broken tooth, which may have no single periodic state, the best state the search found)
             or ``"auto"`` (the default: steady with the exact solver, static with Newmark).
         max_mode_Hz: the highest eigenfrequency (of the stiffest system, Kg =
             Kgmax) the exact solver's grid is built for [Hz]; a gearbox above it
