@@ -280,6 +280,8 @@ def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_on
         return real(*args)
 
     monkeypatch.setattr(build, "compute_chunk", failing)
+    # The failed chunk reported before the finished ones (the order as_completed may give): they are kept.
+    monkeypatch.setattr(build.cf, "as_completed", lambda futures: sorted(futures, key=lambda f: f.exception() is None))
     for target in (old, other):
         calls.clear()
         with pytest.raises(RuntimeError, match="worker lost"):
@@ -289,6 +291,7 @@ def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_on
     staged = Store.open(tmp_path / ".old.gear-env-build")
     assert not staged.complete and staged.manifest["seed"] == 1
     monkeypatch.setattr(build, "compute_chunk", real)
+    monkeypatch.undo()
     done = []
     store = build_dataset(changed, old, workers=1, overwrite=True, progress=lambda d, t: done.append(d))
     assert done[0] > 0  # resumed: the first chunk staged before the failure is kept

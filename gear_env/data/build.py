@@ -103,14 +103,25 @@ def _build(recipe, out: Path, workers, scheduler, overwrite: bool, progress) -> 
     if progress:
         progress(done, total)
     if todo:
+        error = None
         with _executor(workers, scheduler) as pool:
             futures = {pool.submit(compute_chunk, recipe.text, split, c): (split, c) for split, c in todo}
             for future in cf.as_completed(futures):
+                if future.cancelled():
+                    continue
+                if future.exception() is not None:
+                    # Stop what has not started, but keep every chunk that did finish: a rerun resumes there.
+                    error = error or future.exception()
+                    for pending in futures:
+                        pending.cancel()
+                    continue
                 split, c = futures[future]
                 store.write_chunk(split, c, future.result())
                 done += store.chunk_length(split, c)
                 if progress:
                     progress(done, total)
+        if error is not None:
+            raise error
     store.mark_complete()
     return store
 
