@@ -41,9 +41,9 @@ def _simulate(args: argparse.Namespace) -> int:
         raise ValueError(f"--out = {out} is a folder: give the .npz file to write")
     out.parent.mkdir(parents=True, exist_ok=True)
     # The file is written next to the target, then renamed: a crash never leaves a half-written file. It is
-    # opened before simulating, so a folder that takes no file fails at once, not after the simulation.
-    with tempfile.NamedTemporaryFile(dir=out.parent, prefix=f".{out.name}.", delete=False) as tmp:
-        pass
+    # created before simulating, so a folder that takes no file fails at once, not after the simulation.
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.")
+    os.close(fd)
     try:
         r = simulate(scenario)
         arrays = {
@@ -60,12 +60,12 @@ def _simulate(args: argparse.Namespace) -> int:
             "scenario_json": np.array(scenario.to_json(indent=None)),
             "labels_json": np.array(json.dumps(scenario.labels)),
         }
-        with open(tmp.name, "wb") as f:
+        with open(tmp, "wb") as f:
             np.savez(f, **arrays)
-        os.replace(tmp.name, out)
+        os.replace(tmp, out)
     finally:
-        if os.path.exists(tmp.name):
-            os.unlink(tmp.name)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     print(f"{path} -> {out}: {r.acceleration.shape[1]} samples x {len(scenario.sensor.channels)} channels "
           f"{scenario.sensor.channels}, mean mesh frequency {r.mean_mesh_frequency_Hz:.1f} Hz, "
           f"labels {json.dumps(scenario.labels)}")

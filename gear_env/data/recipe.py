@@ -209,17 +209,17 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
         except (ValueError, TypeError) as err:
             raise RecipeError(f"{where}: [features.{fname}] {err}") from None
         params[fname] = {"kind": kind} | args
-    for fname, param in params.items():
-        if param["kind"] in ANGLE_KINDS:
-            for split, spec in splits.items():
-                fewest, speed = _fewest_revolutions(spec.sampler)
-                if param["revolutions"] > fewest:
-                    allowed = f"at most {fewest}, or" if fewest else "it needs"
-                    raise RecipeError(
-                        f"{where}: features.{fname}.revolutions = {param['revolutions']} exceeds the {fewest} whole "
-                        f"pinion revolutions a window of split {split!r} may hold ({spec.sampler.duration_s:g} s at "
-                        f"{speed:.0f} rpm, the motor's speed under the sampler's largest torque): {allowed} longer "
-                        "windows (sampler.duration_s)")
+    angle = {fname: param["revolutions"] for fname, param in params.items() if param["kind"] in ANGLE_KINDS}
+    for split, spec in splits.items() if angle else ():
+        fewest, speed = _fewest_revolutions(spec.sampler)
+        for fname, revolutions in angle.items():
+            if revolutions > fewest:
+                allowed = f"at most {fewest}, or" if fewest else "it needs"
+                raise RecipeError(
+                    f"{where}: features.{fname}.revolutions = {revolutions} exceeds the {fewest} whole pinion "
+                    f"revolutions a window of split {split!r} may hold ({spec.sampler.duration_s:g} s at {speed:.0f} "
+                    f"rpm, the motor's speed under the sampler's largest torque): {allowed} longer windows "
+                    "(sampler.duration_s)")
     if not features and not store_signals:
         raise RecipeError(f"{where}: features is empty and store_signals is false: nothing to store")
     return Recipe(name=name, description=description, seed=seed, chunk_size=chunk_size,
