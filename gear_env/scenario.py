@@ -58,9 +58,9 @@ class SolverSettings(Serializable):
             up to roundoff for the piecewise-constant Kg and the piecewise-linear
             drive, and sampled on a grid of at least 4 x the sensor rate and
             ``EXACT_GRID_PER_MODE`` x ``max_mode_Hz``: within 0.5 % RMS of the
-            same solution on a finer grid, and the fastest; quasi-static motor and linear mesh only) or
+            same solution on a finer grid, and the fastest; quasi-static motor only; either mesh law) or
             ``"newmark"`` (implicit Newmark, the paper's integrator, compiled and batched; either motor
-            model, and the contact law).
+            model, the coupled one with the linear mesh only).
         beta, gamma: Newmark parameters; the default average-acceleration
             rule (1/4, 1/2) is unconditionally stable and adds no numerical
             damping. Must satisfy gamma >= 1/2, beta >= (gamma + 1/2)^2 / 4.
@@ -92,7 +92,7 @@ class SolverSettings(Serializable):
             each other (what ``gear-env reproduce`` integrates, and the coupled motor model's only mesh).
             The exact solver propagates the contact law between contact events located within a step
             (``physics.exact_contact``; it needs mass damping > 0), within 0.06 % RMS of converged Newmark
-            for a healthy stage, at 1.5-3 x the linear mesh's cost; Newmark applies it implicitly at every
+            for a loaded stage, at about 4 x the linear mesh's cost; Newmark applies it implicitly at every
             step.
     """
 
