@@ -164,7 +164,8 @@ def _benchmark(args: argparse.Namespace) -> int:
 def _diagnose(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from gear_env.diagnose import diagnose, read_record
+    from gear_env.diagnose import check_shaft_speed, diagnose
+    from gear_env.records import read_record
 
     try:
         teeth = tuple(int(v) for v in args.teeth.split(","))
@@ -172,19 +173,42 @@ def _diagnose(args: argparse.Namespace) -> int:
         teeth = ()
     if len(teeth) != 2 or min(teeth) < 1:
         raise ValueError(f"--teeth = {args.teeth!r} must be two positive integers Z1,Z2 (e.g. 20,40)")
-    try:
-        speed: float | np.ndarray = float(args.shaft_speed)
-    except ValueError:
-        if not Path(args.shaft_speed).is_file():
-            raise ValueError(f"--shaft-speed = {args.shaft_speed} is neither a speed in rpm nor a tachometer file "
-                             "(a CSV or NPY of pulse times in s)") from None
-        speed = read_record(args.shaft_speed, 0, "--shaft-speed")  # a file of tachometer pulse times [s]
-    result = diagnose(read_record(args.signal, args.channel), fs_Hz=args.fs, teeth=teeth, shaft_speed=speed,
-                      model_dir=args.model)
+    speed: float | np.ndarray | None = None
+    if args.shaft_speed is not None:
+        try:
+            rpm: float | None = float(args.shaft_speed)
+        except ValueError:
+            rpm = None
+        if rpm is not None:
+            speed = check_shaft_speed(rpm, "--shaft-speed")
+        elif not Path(args.shaft_speed).is_file():
+            raise ValueError(f"--shaft-speed = {args.shaft_speed} is neither a speed in rpm nor a tachometer "
+                             "file (pulse times in s: CSV, NPY, NPZ, MAT...)")
+        else:
+            tacho = read_record(args.shaft_speed, what="--shaft-speed")  # a file of tachometer pulse times [s]
+            if len(tacho.names) != 1:
+                raise ValueError(f"--shaft-speed = {args.shaft_speed} holds {len(tacho.names)} columns "
+                                 f"{list(tacho.names)}; a tachometer file holds one column of pulse times [s]")
+            speed = check_shaft_speed(tacho.data[:, 0], f"--shaft-speed = {args.shaft_speed}")
+    keys = [k.strip() for arg in (args.channel or ["0"]) for k in arg.split(",") if k.strip()]
+    if not keys:
+        raise ValueError(f"--channel = {args.channel!r} names no channel")
+    record = read_record(args.signal, channels=None if keys == ["all"] else keys)
+    result = diagnose(record, fs_Hz=args.fs, teeth=teeth, shaft_speed=speed, model_dir=args.model,
+                      threshold=args.threshold)
     if args.json:
         print(json.dumps(result))
-    else:
-        print(f"{result['diagnosis']} (probability {result['probability']:.3f}, {result['windows']} window(s))")
+        return 0
+    decided = f"P({result['diagnosis']}) {result['probability']:.3f}, " if result["diagnosis"] not in (
+        "healthy", "faulty") else ""
+    print(f"{result['diagnosis']} (P(faulty) {result['faulty_probability']:.3f} "
+          f"{'>=' if result['faulty_probability'] >= result['threshold'] else '<'} threshold {result['threshold']:g}"
+          f", {decided}{result['windows']} window(s) of {result['window_s']:.3g} s, {result['feature']} model)")
+    if len(result["channels"]) > 1:
+        each = ", ".join(f"{name} {c['faulty_probability']:.3f}" for name, c in result["channels"].items())
+        print(f"  channels: {each} (P(faulty); fused by the mean log-odds)")
+    for note in result["notes"]:
+        print(f"  note: {note}")
     return 0
 
 
@@ -242,25 +266,43 @@ def main(argv: list[str] | None = None) -> int:
     sam.set_defaults(func=_sample)
     diag = sub.add_parser(
         "diagnose", help="diagnose a measured vibration record with a trained classifier", formatter_class=raw,
-        description="Cut the record into windows of the model's length, compute the model's feature, and print "
-        "the class with its probability (averaged over the windows).",
-        epilog="examples:\n  gear-env diagnose record.csv --fs 20000 --teeth 20,40 --shaft-speed 1320 "
-        "--model results/models/swvd\n  gear-env diagnose record.npy --channel 1 --fs 20000 --teeth 20,40 "
-        "--shaft-speed tacho.csv --model results/models/order --json")
-    diag.add_argument("signal", help="CSV (columns, optional header) or NPY ((n,) or (n, channels)) file")
-    diag.add_argument("--fs", type=float, required=True, help="sampling rate [Hz]")
-    diag.add_argument("--teeth", required=True, help="pinion and wheel teeth, Z1,Z2")
-    diag.add_argument("--shaft-speed", required=True,
-                      help="pinion shaft speed [rpm], or a file of tacho pulse times [s]")
+        description="Cut the record into windows of the model's length, compute the model's feature for each "
+        "window of each channel, and print the decision: faulty when P(faulty) >= --threshold. Several channels "
+        "are fused by the mean of their log-odds. Any sampling rate: order-domain models take it as it is, "
+        "frequency-domain models accept their training rate within a fraction of a bin, else the record is "
+        "resampled (refused only where its Nyquist lies below the feature's band). Another gearbox: order-domain "
+        "models are read on the mesh-normalized angle (see gear_env/diagnose.py). Records: CSV (.csv.gz too), "
+        "NPY, NPZ, WAV, MAT (v4-v7). Exit status 2 on bad input or a probability that is not finite.",
+        epilog="examples:\n  gear-env diagnose record.csv --fs 20000 --teeth 20,40 --model results/models/swvd\n"
+        "  gear-env diagnose record.csv.gz --channel x1,y1 --fs 12797.7 --teeth 32,80 --shaft-speed 1780 "
+        "--model results/models/order --json\n"
+        "  gear-env diagnose record.wav --channel all --teeth 20,40 --shaft-speed tacho.csv "
+        "--model results/models/order --threshold 0.8")
+    diag.add_argument("signal", help="record: CSV/TXT (columns, optional header; .gz too), NPY ((n,) or "
+                      "(n, channels)), NPZ, WAV or MAT file")
     diag.add_argument("--model", required=True, help="folder written by agents/train_classifier.py")
-    diag.add_argument("--channel", default="0", help="column index or name (default 0)")
-    diag.add_argument("--json", action="store_true", help="print JSON")
+    diag.add_argument("--teeth", required=True, help="pinion and wheel teeth of the recorded gearbox, Z1,Z2")
+    diag.add_argument("--fs", type=float, default=None,
+                      help="sampling rate [Hz]; needed unless the file carries one (WAV, a CSV time column, fs in "
+                      "NPZ or MAT), which it then replaces")
+    diag.add_argument("--shaft-speed", default=None,
+                      help="pinion shaft speed [rpm], or a file of tacho pulse times [s]; needed by order-domain "
+                      "models only, checked whenever given")
+    diag.add_argument("--channel", action="append", default=None,
+                      help="channel name or index; several as y1,y2 or by repeating; 'all' for every channel "
+                      "(default: the first)")
+    diag.add_argument("--threshold", type=float, default=0.5,
+                      help="decide faulty when P(faulty) >= this (default: %(default)s)")
+    diag.add_argument("--json", action="store_true",
+                      help="print JSON: the decision, per-channel results and per-window probabilities")
     diag.set_defaults(func=_diagnose)
     bench = sub.add_parser(
-        "benchmark", help="the feature benchmark: accuracy in and out of distribution per feature",
+        "benchmark", help="the feature benchmark: accuracy per feature on held-out loads, gearboxes, severities, noise",
         formatter_class=raw,
-        description="Build (or reuse) the out-of-distribution dataset, train the same classifier on every stored "
-        "feature over 3 seeds, and report balanced accuracy on the training loads and on unseen loads.",
+        description="Build (or reuse) the benchmark's dataset of the realistic task, train the same classifier on "
+        "every stored feature over 5 seeds (models saved in OUT/models/FEATURE/seedK), and report balanced accuracy, "
+        "AUC and false-alarm rate in distribution and on each held-out set (unseen loads, unseen gearboxes, "
+        "severity 0.05-0.3, SNR 0-10 dB, the load/fault confound), with the detection rate against severity.",
         epilog="examples:\n  gear-env benchmark --out results/benchmark\n"
         "  gear-env benchmark --full --out results/benchmark-full --workers 2")
     bench.add_argument("--out", default="results/benchmark", help="output folder (default: %(default)s)")
