@@ -41,7 +41,8 @@ class Args:
     eval_splits: str = "validation,test"
     """comma-separated splits evaluated after training"""
     shuffle_labels: bool = False
-    """permute the training labels: a control that must stay at chance"""
+    """train on labels independent of the true ones (each true class dealt every label in proportion): a control
+    that must stay at chance"""
 
 
 def main(argv: list[str] | None = None) -> dict:

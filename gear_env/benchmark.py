@@ -1,11 +1,22 @@
-"""The feature benchmark: which features let a classifier tell faulty from healthy on unseen loads?
+"""The feature benchmark on the realistic task: which features tell faulty from healthy where training never looked?
 
-Builds (or reuses) an out-of-distribution dataset (``ood-quick`` for the quick preset,
-``ood-load`` for ``full``), trains the same-capacity classifier (``FeatureClassifier``) on
-every stored feature over several seeds, and reports balanced accuracy in distribution
-(the validation split: the training loads) and out of distribution (the test split: load
-families and frequencies never seen in training), with 95 % intervals over the seeds
-(Student t). Writes ``results.json``, ``results.md`` and figures into the output folder.
+Builds (or reuses) the preset's dataset (``ood-quick`` for the quick preset, ``ood-load`` for
+``full``): train and validation splits on some load families and frequencies, and held-out test sets
+(``TEST_SETS``), each outside the training distribution in one respect. It trains the same-capacity
+classifier (``FeatureClassifier``) on every stored feature over the seeds, saves every model
+(``models/<feature>/seed<k>``: ``agents/evaluate.py`` and ``gear-env diagnose`` read them), and reports,
+per test set and feature, as the mean and 95 % Student-t interval over the seeds:
+
+- ``balanced_accuracy``: the mean of the healthy and the faulty recall, deciding faulty where
+  p(faulty) > 0.5 (the argmax);
+- ``auc``: the area under the ROC curve of p(faulty), how well the model ranks faulty above healthy
+  whatever the threshold;
+- ``false_alarm_rate``: the share of healthy samples declared faulty.
+
+The detection rate of the local faults (crack, spall, breakage) against their severity is read on the
+validation and severity splits together, whose loads, gearboxes and noise are the training ones. The
+SB3 agents are run as before (``_agents``). Writes ``results.json``, ``results.md`` and figures into
+the output folder.
 """
 
 from __future__ import annotations
@@ -21,29 +32,66 @@ import numpy as np
 
 from gear_env.data import build_dataset, load_recipe, open_split
 from gear_env.data.recipe import RECIPES
-from gear_env.learn import train_classifier
+from gear_env.learn import classification_metrics, save_model, train_classifier
 from gear_env.learn.train import load_split, predict
 from gear_env.progress import progress_bar
 
-__all__ = ["PRESETS", "run_benchmark"]
+__all__ = ["PRESETS", "TEST_SETS", "run_benchmark", "scored_sets"]
 
 PRESETS = {
-    "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2), "epochs": 15,
+    "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 15, "agent_seeds": (0, 1, 2),
               "agent_steps": 4096, "agent_episodes": 128, "active_steps": 1024, "active_episodes": 64},
-    "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2), "epochs": 20,
+    "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 20, "agent_seeds": (0, 1, 2),
              "agent_steps": 8192, "agent_episodes": 256, "active_steps": 2048, "active_episodes": 128},
 }
+TEST_SETS = {
+    "in distribution": ("validation",),
+    "unseen loads": ("test",),
+    "unseen gearboxes": ("gearboxes",),
+    "severity 0.05-0.3": ("severity",),
+    "SNR 0-10 dB": ("snr",),
+    "confound": ("confound_load", "confound_fault"),
+}
+"""Each scored set and the splits it joins; a recipe's sets are those whose splits it has (validation needed)."""
+METRICS = ("balanced_accuracy", "auc", "false_alarm_rate")
+SEVERITY_SPLITS = ("validation", "severity")
+SEVERITY_EDGES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
+LOCAL_FAULTS = ("crack", "spall", "breakage")
 ACTIVE_WINDOW_S, ACTIVE_MAX_WINDOWS = 0.1, 3
-T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 8: 2.365, 10: 2.262}
+T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447, 8: 2.365, 9: 2.306, 10: 2.262}
 
 
 def _interval(values: list[float]) -> tuple[float, float]:
-    """Mean and half-width of the 95 % Student-t interval over the seeds."""
+    """Mean and half-width of the 95 % Student-t interval over the seeds (NaN half-width for one seed)."""
     v = np.asarray(values, dtype=float)
     if v.size < 2:
         return float(v.mean()), float("nan")
     t = T975.get(v.size, 1.96)
     return float(v.mean()), float(t * v.std(ddof=1) / math.sqrt(v.size))
+
+
+def _summary(values: list[float | None]) -> dict[str, Any]:
+    """``{"mean", "ci95": [low, high], "per_seed"}`` of one metric over the seeds; None where a seed's value is
+    undefined (an AUC without both classes, a severity bin without samples), so the JSON stays strict."""
+    if any(v is None for v in values):
+        return {"mean": None, "ci95": [None, None], "per_seed": values}
+    mean, half = _interval(values)
+    return {"mean": mean, "ci95": [None, None] if math.isnan(half) else [mean - half, mean + half],
+            "per_seed": values}
+
+
+def _cell(m: dict[str, Any]) -> str:
+    """A summary as ``mean +- half-width`` (``n/a`` where undefined)."""
+    if m["mean"] is None:
+        return "n/a"
+    return f"{m['mean']:.3f}" + ("" if m["ci95"][0] is None else f" +- {m['mean'] - m['ci95'][0]:.3f}")
+
+
+def scored_sets(splits: dict[str, int]) -> dict[str, tuple[str, ...]]:
+    """The sets of ``TEST_SETS`` a dataset with these splits can score."""
+    if "train" not in splits or "validation" not in splits:
+        raise ValueError(f"the benchmark's recipe needs splits 'train' and 'validation'; it has {sorted(splits)}")
+    return {name: parts for name, parts in TEST_SETS.items() if all(p in splits for p in parts)}
 
 
 def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path | None = None,
@@ -56,6 +104,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
         raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
     cfg = PRESETS[preset] | (settings or {})
     recipe = Path(recipe) if recipe else RECIPES / cfg["recipe"]
+    sets = scored_sets({name: 1 for name in load_recipe(recipe).splits})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -65,39 +114,75 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
         store = build_dataset(recipe, data, workers=workers, progress=progress)
     build_s = time.perf_counter() - t0
     features = list(store.manifest["features"])
-    rows, records, first_models = {}, {}, {}
-    log(f"[2/3] classifiers: {len(features)} features x {len(cfg['seeds'])} seeds, {cfg['epochs']} epochs each "
-        f"(dataset {build_s:.0f} s)")
+    log(f"[2/3] classifiers: {len(features)} features x {len(cfg['seeds'])} seeds, {cfg['epochs']} epochs each, "
+        f"scored on {', '.join(sets)}; models into {out / 'models'} (dataset {build_s:.0f} s)")
     t1 = time.perf_counter()
-    for feature in features:
-        per_seed = []
-        for seed in cfg["seeds"]:
-            model, rec = train_classifier(data, feature, seed=seed, epochs=cfg["epochs"],
-                                          eval_splits=("validation", "test"))
-            per_seed.append(rec)
-            first_models.setdefault(feature, model)  # the first seed's model shows the hardest cases
-            log(f"{feature:10s} seed {seed}: in {rec['metrics']['validation']['balanced_accuracy']:.3f}, "
-                f"out {rec['metrics']['test']['balanced_accuracy']:.3f}")
-        records[feature] = per_seed
-        ind = _interval([r["metrics"]["validation"]["balanced_accuracy"] for r in per_seed])
-        ood = _interval([r["metrics"]["test"]["balanced_accuracy"] for r in per_seed])
-        rows[feature] = {"in_distribution": ind, "out_of_distribution": ood,
-                         "parameters": per_seed[0]["parameters"],
-                         "train_samples_per_s": float(np.mean([r["train_samples_per_s"] for r in per_seed]))}
+    labels = {split: open_split(data, split).labels() for split in store.manifest["splits"]}
+    rows, severity, first_models = {}, {}, {}
+    with progress_bar("classifiers", unit="model") as progress:
+        for i, feature in enumerate(features):
+            inputs = {split: load_split(data, split, feature)[0] for split in labels if split != "train"}
+            runs = []
+            for j, seed in enumerate(cfg["seeds"]):
+                model, rec = train_classifier(data, feature, seed=seed, epochs=cfg["epochs"])
+                save_model(model, out / "models" / feature / f"seed{seed}", rec)
+                first_models.setdefault(feature, model)
+                p = {split: predict(model, x)[:, 1] for split, x in inputs.items()}
+                runs.append({"p_faulty": p, "parameters": rec["parameters"],
+                             "train_samples_per_s": rec["train_samples_per_s"]})
+                progress(i * len(cfg["seeds"]) + j + 1, len(features) * len(cfg["seeds"]))
+            rows[feature] = _scores(runs, labels, sets)
+            severity[feature] = _by_severity(runs, labels)
+            log(f"{feature:15s} balanced accuracy " + ", ".join(
+                f"{name} {row['balanced_accuracy']['mean']:.3f}" for name, row in rows[feature]["test_sets"].items()))
     train_s = time.perf_counter() - t1
-    log(f"[3/3] agents: PPO on both envs x {len(cfg['seeds'])} seeds (classifiers {train_s:.0f} s)")
+    log(f"[3/3] agents: PPO on both envs x {len(cfg['agent_seeds'])} seeds (classifiers {train_s:.0f} s)")
     t2 = time.perf_counter()
     agents = _agents(load_recipe(recipe), data, cfg, log)
     agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipe": str(recipe), "seeds": list(cfg["seeds"]), "epochs": cfg["epochs"],
-              "splits": store.manifest["splits"], "build_s": build_s, "train_s": train_s, "agents_s": agents_s,
-              "features": rows, "agents": agents,
-              "runs": {f: [{k: r[k] for k in ("config", "metrics", "parameters")} for r in rs]
-                       for f, rs in records.items()}}
+              "splits": store.manifest["splits"], "test_sets": {k: list(v) for k, v in sets.items()},
+              "build_s": build_s, "train_s": train_s, "agents_s": agents_s, "models": "models/<feature>/seed<seed>",
+              "features": rows,
+              "detection_by_severity": {"edges": list(SEVERITY_EDGES), "splits": list(SEVERITY_SPLITS),
+                                        "faults": list(LOCAL_FAULTS), "features": severity},
+              "agents": agents}
     (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / "results.md").write_text(markdown(result))
     _figures(result, first_models, data, out)
     return result
+
+
+def _scores(runs: list[dict], labels: dict[str, dict], sets: dict[str, tuple[str, ...]]) -> dict[str, Any]:
+    """Per set, each metric over the seeds, from the seeds' p(faulty) on every split."""
+    per_set = {}
+    for name, parts in sets.items():
+        y = np.concatenate([labels[s]["faulty"] for s in parts]).astype(np.int64)
+        metrics = []
+        for run in runs:
+            p = np.concatenate([run["p_faulty"][s] for s in parts])
+            metrics.append(classification_metrics(np.stack([1 - p, p], axis=1), y, ["healthy", "faulty"]))
+        per_set[name] = {m: _summary([r[m] for r in metrics]) for m in METRICS}
+        per_set[name]["detection_rate"] = _summary([r["per_class_recall"]["faulty"] for r in metrics])
+        per_set[name]["samples"] = int(y.size)
+    return {"parameters": runs[0]["parameters"],
+            "train_samples_per_s": float(np.mean([r["train_samples_per_s"] for r in runs])), "test_sets": per_set}
+
+
+def _by_severity(runs: list[dict], labels: dict[str, dict]) -> dict[str, Any]:
+    """Detection rate of the local faults per severity bin (``SEVERITY_EDGES``), over the seeds."""
+    parts = [s for s in SEVERITY_SPLITS if s in labels]
+    sev = np.concatenate([labels[s]["severity"] for s in parts])
+    local = np.isin(np.concatenate([labels[s]["fault_type"] for s in parts]), LOCAL_FAULTS)
+    which = np.digitize(sev, SEVERITY_EDGES[1:-1])
+    rates = []
+    for run in runs:
+        declared = np.concatenate([run["p_faulty"][s] for s in parts]) > 0.5
+        rates.append([float(declared[local & (which == b)].mean()) if np.any(local & (which == b)) else None
+                      for b in range(len(SEVERITY_EDGES) - 1)])
+    bins = [_summary([r[b] for r in rates]) for b in range(len(SEVERITY_EDGES) - 1)]
+    return {"count": [int(np.sum(local & (which == b))) for b in range(len(bins))],
+            "mean": [b["mean"] for b in bins], "ci95": [b["ci95"] for b in bins]}
 
 
 def _agents(recipe, data: Path, cfg: dict, log) -> dict[str, Any]:
@@ -121,7 +206,7 @@ def _agents(recipe, data: Path, cfg: dict, log) -> dict[str, Any]:
             (f"PPO, GearActiveDiagnosis-v0 (spectrum, {ACTIVE_WINDOW_S} s windows, up to {ACTIVE_MAX_WINDOWS})",
              active, cfg["active_steps"], cfg["active_episodes"])):
         runs = []
-        for seed in cfg["seeds"]:
+        for seed in cfg["agent_seeds"]:
             model = make_agent(make("train"), "ppo", seed)
             model.learn(total_timesteps=steps)
             runs.append({split: evaluate_agent(model, make(split), episodes, seed + 1)
@@ -138,15 +223,30 @@ def _agents(recipe, data: Path, cfg: dict, log) -> dict[str, Any]:
 
 
 def markdown(result: dict[str, Any]) -> str:
-    lines = [f"Balanced accuracy, mean and 95 % interval over seeds {result['seeds']} "
-             f"({result['epochs']} epochs; splits {result['splits']}):", "",
-             "| feature | in distribution (validation) | out of distribution (test: unseen loads) | parameters |",
-             "|---|---|---|---|"]
-    for feature, row in result["features"].items():
-        (mi, hi), (mo, ho) = row["in_distribution"], row["out_of_distribution"]
-        lines.append(f"| {feature} | {mi:.3f} +- {hi:.3f} | {mo:.3f} +- {ho:.3f} | {row['parameters']:,} |")
-    lines += ["", "SB3 agents (balanced accuracy of their decisions; windows: measurement cost, test split):", "",
-              "| agent | in distribution | out of distribution | windows used |", "|---|---|---|---|"]
+    """The results as Markdown tables: one per metric (features x test sets), then the agents."""
+    feats = result["features"]
+    sets = list(result["test_sets"])
+    titles = {"balanced_accuracy": "Balanced accuracy", "auc": "AUC of p(faulty)",
+              "false_alarm_rate": "False-alarm rate (healthy declared faulty)"}
+    lines = [f"Mean and 95 % interval over seeds {result['seeds']} ({result['epochs']} epochs; "
+             f"splits {result['splits']}; models in {result['models']}).", ""]
+    for metric in METRICS:
+        lines += [f"{titles[metric]}:", "", "| feature | " + " | ".join(sets) + " |", "|---" * (len(sets) + 1) + "|"]
+        for feature, row in feats.items():
+            lines.append(f"| {feature} | " + " | ".join(_cell(row["test_sets"][s][metric]) for s in sets) + " |")
+        lines.append("")
+    sev = result["detection_by_severity"]
+    edges = sev["edges"]
+    lines += [f"Detection rate of local faults by severity ({' + '.join(sev['splits'])} splits):", "",
+              "| feature | " + " | ".join(f"{a:g}-{b:g}" for a, b in zip(edges[:-1], edges[1:], strict=True)) + " |",
+              "|---" * len(edges) + "|"]
+    for feature, row in sev["features"].items():
+        lines.append(f"| {feature} | " + " | ".join("n/a" if m is None else f"{m:.2f}" for m in row["mean"]) + " |")
+    counts = next(iter(sev["features"].values()))["count"] if sev["features"] else []
+    lines.append("| samples | " + " | ".join(str(c) for c in counts) + " |")
+    lines += ["", "Parameters per model: " + ", ".join(f"{f} {row['parameters']:,}" for f, row in feats.items()) + ".",
+              "", "SB3 agents (balanced accuracy of their decisions; windows: measurement cost, test split):", "",
+              "| agent | in distribution | unseen loads | windows used |", "|---|---|---|---|"]
     for name, row in result.get("agents", {}).items():
         (mi, hi), (mo, ho), (mw, hw) = row["in_distribution"], row["out_of_distribution"], row["mean_windows"]
         lines.append(f"| {name} | {mi:.3f} +- {hi:.3f} | {mo:.3f} +- {ho:.3f} | {mw:.2f} +- {hw:.2f} |")
@@ -159,54 +259,71 @@ def _figures(result: dict[str, Any], models: dict, data: Path, out: Path) -> Non
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    feats = list(result["features"])
+    feats, sets = list(result["features"]), list(result["test_sets"])
     x = np.arange(len(feats))
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for shift, key, label in ((-0.18, "in_distribution", "in distribution"),
-                              (0.18, "out_of_distribution", "unseen loads")):
-        means = [result["features"][f][key][0] for f in feats]
-        errs = [result["features"][f][key][1] for f in feats]
-        ax.bar(x + shift, means, 0.36, yerr=errs, capsize=4, label=label)
+    width = 0.8 / len(sets)
+    fig, ax = plt.subplots(figsize=(max(8.0, 1.1 * len(feats)), 4))
+    for k, s in enumerate(sets):
+        cells = [result["features"][f]["test_sets"][s]["balanced_accuracy"] for f in feats]
+        means = np.array([c["mean"] for c in cells], dtype=float)
+        halves = np.array([np.nan if c["ci95"][0] is None else c["mean"] - c["ci95"][0] for c in cells])
+        ax.bar(x + (k - (len(sets) - 1) / 2) * width, means, width, label=s, yerr=halves, capsize=2)
     ax.axhline(0.5, color="0.5", ls=":", lw=1)
-    ax.set(xticks=x, xticklabels=feats, ylim=(0, 1), ylabel="balanced accuracy",
-           title="Healthy vs faulty, 95 % intervals over seeds")
-    ax.legend()
+    ax.set(xticks=x, ylim=(0, 1), ylabel="balanced accuracy", title="Healthy vs faulty, 95 % intervals over seeds")
+    ax.set_xticklabels(feats, rotation=20)
+    ax.legend(fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(out / "accuracy.png", dpi=110)
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, len(feats), figsize=(3 * len(feats), 3))
-    for ax, f in zip(np.atleast_1d(axes), feats, strict=True):
-        cm = np.array(result["runs"][f][0]["metrics"]["test"]["confusion_matrix"])
-        ax.imshow(cm, cmap="Blues")
-        for (i, j), v in np.ndenumerate(cm):
-            ax.text(j, i, str(v), ha="center", va="center")
-        names = ["healthy", "faulty"]
-        ax.set(title=f"{f} (seed {result['seeds'][0]}, test)", xticks=[0, 1], yticks=[0, 1], xticklabels=names,
-               yticklabels=names, xlabel="declared", ylabel="true")
+    sev = result["detection_by_severity"]
+    edges = np.asarray(sev["edges"])
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for f in feats:
+        ax.plot(centres, [np.nan if m is None else m for m in sev["features"][f]["mean"]], marker="o", label=f)
+    ax.set(xlabel="severity of the local fault (crack, spall, breakage)", ylabel="detection rate", ylim=(0, 1),
+           title=f"Detection against severity ({' + '.join(sev['splits'])}), mean over seeds")
+    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(out / "confusion.png", dpi=110)
+    fig.savefig(out / "severity.png", dpi=110)
     plt.close(fig)
 
-    # The hardest test cases for the time-frequency maps: misclassified with the highest confidence.
-    maps = [f for f in feats if len(result["runs"][f][0]["config"]["input_shape"]) == 3]
+    if "confound" in sets:
+        fig, ax = plt.subplots(figsize=(max(8.0, 1.1 * len(feats)), 4))
+        cells = [result["features"][f]["test_sets"]["confound"] for f in feats]
+        ax.bar(x - 0.2, [c["false_alarm_rate"]["mean"] for c in cells], 0.4,
+               label="false alarms: healthy, load at a shaft frequency")
+        ax.bar(x + 0.2, [c["detection_rate"]["mean"] for c in cells], 0.4, label="detections: fault, constant load")
+        ax.set(xticks=x, ylim=(0, 1), ylabel="share declared faulty", title="The load/fault confound")
+        ax.set_xticklabels(feats, rotation=20)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "confound.png", dpi=110)
+        plt.close(fig)
+
+    # The most confident false alarms of the 2-D maps on the confound's oscillating loads (or the hardest
+    # unseen-load cases if the recipe has no confound): what the maps take for a fault.
+    split = "confound_load" if "confound" in sets else "test"
+    maps = [f for f in feats if len(models[f].input_shape) == 3]
     if not maps:
         return
-    split = open_split(data, "test")
-    fig, axes = plt.subplots(len(maps), 3, figsize=(10, 3 * len(maps)), squeeze=False)
+    reader = open_split(data, split)
+    fig, axes = plt.subplots(len(maps), 3, figsize=(10, 2.6 * len(maps)), squeeze=False)
     for row, f in zip(axes, maps, strict=True):
-        xt, yt, _, _ = load_split(data, "test", f)
+        xt, yt, _, _ = load_split(data, split, f)
         p = predict(models[f], xt)
         wrong = np.flatnonzero(p.argmax(1) != yt)
         hardest = wrong[np.argsort(-p[wrong].max(1))][:3] if wrong.size else np.arange(min(3, len(yt)))
-        axes_info = split.axes(f)
+        (ykey, yaxis), (xkey, xaxis) = reader.axes(f).items()
+        dB = reader.store.manifest["features"][f]["params"].get("scale") == "dB"
         for ax, i in zip(row, hardest, strict=False):
-            v = split.feature(f)[int(i)][0]
-            img = 10 * np.log10(np.maximum(np.abs(v), 1e-6 * np.abs(v).max())) if f == "swvd" else v
-            t, fr = axes_info["time_s"], axes_info["frequency_Hz"]
-            ax.imshow(img, origin="lower", aspect="auto", extent=(t[0], t[-1], fr[0], fr[-1]))
-            sc = split.scenario(int(i)).labels
+            v = reader.feature(f)[int(i)][0]
+            img = v if dB else 10 * np.log10(np.maximum(np.abs(v), 1e-6 * np.abs(v).max()))
+            ax.imshow(img, origin="lower", aspect="auto", extent=(xaxis[0], xaxis[-1], yaxis[0], yaxis[-1]))
+            sc = reader.scenario(int(i)).labels
             ax.set_title(f"{f}: {sc['fault_type']}, {sc['load_family']} load, p={p[i].max():.2f}", fontsize=8)
+            ax.set(xlabel=xkey, ylabel=ykey)
     fig.tight_layout()
-    fig.savefig(out / "hardest.png", dpi=100)
+    fig.savefig(out / "hardest.png", dpi=70)
     plt.close(fig)

@@ -5,8 +5,8 @@ One draw (``ScenarioSampler.sample(rng)``), in this order, all from the given
 
 1. Load family: uniform over ``load_families`` (or, when ``fixed_loads`` is set, one of
    those profiles, uniformly, as it is: e.g. the paper's two cases).
-2. Mean load m ~ U(mean_torque_Nm); fluctuation amplitude A = U(0.2, 1) x the
-   room left, min(max_peak_Nm - m, m - min_torque_Nm), so every load stays in
+2. Mean load m ~ U(mean_torque_Nm); fluctuation amplitude A = U(amplitude_fraction)
+   (default U(0.2, 1)) x the room left, min(max_peak_Nm - m, m - min_torque_Nm), so every load stays in
    [min_torque_Nm, max_peak_Nm] and never stalls the motor. With
    ``torque_reference = "rated"`` these three are per unit of the motor's rated
    torque (at the side where the load acts) and are scaled to N m first.
@@ -87,6 +87,8 @@ class ScenarioSampler(Serializable):
         frequency_ranges_Hz: allowed (low, high) ranges of the load frequency [Hz].
         excluded_frequency_ranges_Hz: ranges removed from the allowed ones [Hz].
         mean_torque_Nm: (low, high) range of the mean load [N m].
+        amplitude_fraction: (low, high) of the fluctuation amplitude, as a fraction of the room the mean load
+            leaves inside [min_torque_Nm, max_peak_Nm] [-].
         min_torque_Nm, max_peak_Nm: bounds every load stays within [N m];
             max_peak_Nm must not exceed the motor's breakdown torque.
         torque_reference: ``"absolute"`` (the three torque fields in N m) or ``"rated"`` (per unit of the
@@ -111,6 +113,7 @@ class ScenarioSampler(Serializable):
     frequency_ranges_Hz: tuple[tuple[float, float], ...] = ((1.0, 40.0),)
     excluded_frequency_ranges_Hz: tuple[tuple[float, float], ...] = ()
     mean_torque_Nm: tuple[float, float] = (8.0, 24.0)
+    amplitude_fraction: tuple[float, float] = (0.2, 1.0)
     min_torque_Nm: float = 2.0
     max_peak_Nm: float = 30.0
     torque_reference: TorqueReference = "absolute"
@@ -155,6 +158,7 @@ class ScenarioSampler(Serializable):
         limit = self.transmission.motor.breakdown_torque_Nm / per_nm / self.torque_unit_Nm
         check_range(name, "max_peak_Nm", self.max_peak_Nm, self.min_torque_Nm, limit, low_open=True)
         _check_pair(name, "mean_torque_Nm", self.mean_torque_Nm, self.min_torque_Nm, self.max_peak_Nm)
+        _check_pair(name, "amplitude_fraction", self.amplitude_fraction, 0.0, 1.0)
         check_range(name, "fault_probability", self.fault_probability, 0.0, 1.0)
         if self.fault_probability > 0 and not self.fault_kinds:
             raise ValueError(f"{name}.fault_kinds is empty but fault_probability = {self.fault_probability!r} > 0")
@@ -253,7 +257,7 @@ class ScenarioSampler(Serializable):
         unit = self.torque_unit_Nm
         m = float(rng.uniform(*self.mean_torque_Nm)) * unit
         room = min(self.max_peak_Nm * unit - m, m - self.min_torque_Nm * unit)
-        a = float(rng.uniform(0.2, 1.0)) * room
+        a = float(rng.uniform(*self.amplitude_fraction)) * room
         if family == "constant":
             return ConstantLoad(torque_Nm=m)
         if family == "ramp":

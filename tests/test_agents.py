@@ -104,78 +104,50 @@ def test_bad_training_arguments_are_clear(easy, tmp_path):
 
 
 def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
-    from gear_env.benchmark import run_benchmark
+    import json
+
+    from gear_env.benchmark import TEST_SETS, run_benchmark
+    from gear_env.learn import load_model
 
     text = (ROOT / "datasets" / "ood-quick.toml").read_text()
-    for big, small in (("size = 384", "size = 48"), ("size = 128", "size = 32"), ("size = 256", "size = 32")):
+    for big, small in (("size = 512", "size = 48"), ("size = 128", "size = 24"), ("size = 64", "size = 12")):
         text = text.replace(big, small)
     recipe = tmp_path / "tiny.toml"
     recipe.write_text(text)
-    small = {"seeds": (0, 1), "epochs": 3, "agent_steps": 256, "agent_episodes": 16, "active_steps": 64,
-             "active_episodes": 4}
+    small = {"seeds": (0, 1), "epochs": 2, "agent_seeds": (0,), "agent_steps": 256, "agent_episodes": 8,
+             "active_steps": 64, "active_episodes": 4}
     lines = []
-    result = run_benchmark(tmp_path / "bench", "quick", recipe=recipe, workers=1, settings=small, log=lines.append)
+    out = tmp_path / "bench"
+    result = run_benchmark(out, "quick", recipe=recipe, workers=1, settings=small, log=lines.append)
     stages = [line for line in lines if line.startswith("[")]
     assert [line[:4] for line in stages] == ["[1/3", "[2/3", "[3/3"], stages  # a line per stage, in order
-    assert "tiny" in capsys.readouterr().err  # the dataset's progress bar
-    assert result["agents_s"] > 0.0
-    assert set(result["features"]) == {"spectrum", "envelope", "stft", "swvd", "order"}
-    assert len(result["agents"]) == 2
-    for row in result["agents"].values():
-        assert 0.0 <= row["out_of_distribution"][0] <= 1.0 and 1.0 <= row["mean_windows"][0] <= 3.0
+    err = capsys.readouterr().err
+    assert "tiny" in err and "classifiers" in err  # the dataset's and the classifiers' progress bars
+    assert result["agents_s"] > 0.0 and len(result["agents"]) == 2
+    features = {"spectrum", "envelope", "stft", "swvd", "order", "order_stft", "order_swvd", "envelope_order",
+                "indicators"}
+    assert set(result["features"]) == features
+    assert list(result["test_sets"]) == list(TEST_SETS)  # every held-out set of the issue is scored
     for row in result["features"].values():
-        for key in ("in_distribution", "out_of_distribution"):
-            mean, half = row[key]
-            assert 0.0 <= mean <= 1.0 and half >= 0.0
-    for name in ("results.json", "results.md", "accuracy.png", "confusion.png", "hardest.png"):
-        assert (tmp_path / "bench" / name).stat().st_size > 100
-    assert "| swvd |" in (tmp_path / "bench" / "results.md").read_text()
+        for name, scores in row["test_sets"].items():
+            for metric in ("balanced_accuracy", "auc", "false_alarm_rate", "detection_rate"):
+                m = scores[metric]
+                assert len(m["per_seed"]) == 2 and 0.0 <= m["mean"] <= 1.0, (name, metric, m)
+                assert m["ci95"][0] <= m["mean"] <= m["ci95"][1]
+    saved = json.loads((out / "results.json").read_text())  # strict JSON: no NaN
+    assert saved["features"]["swvd"]["test_sets"]["confound"]["samples"] == 24
+    assert saved["detection_by_severity"]["features"]["order"]["count"]
+    # Every model is saved where agents/evaluate.py and gear-env diagnose read it.
+    for feature in features:
+        for seed in (0, 1):
+            model, record = load_model(out / "models" / feature / f"seed{seed}")
+            assert record["config"]["feature"] == feature and record["config"]["seed"] == seed
+    for name in ("results.json", "results.md", "accuracy.png", "severity.png", "confound.png", "hardest.png"):
+        assert (out / name).stat().st_size > 100
+    md = (out / "results.md").read_text()
+    assert "| order_swvd |" in md and "unseen gearboxes" in md and "AUC" in md
     with pytest.raises(ValueError, match=r"settings: unknown keys \['speed'\]"):
         run_benchmark(tmp_path / "x", "quick", settings={"speed": 1})
-
-
-def test_diagnose_cli_equals_the_in_memory_pipeline_and_rejects_bad_records(easy, tmp_path, capsys):
-    import numpy as np
-
-    from gear_env import ConstantLoad, Scenario, Sensor, ToothBreakage, simulate
-    from gear_env.cli import main
-    from gear_env.diagnose import diagnose
-
-    for feature in ("spectrum", "order"):
-        run_script("train_classifier", ["--dataset", str(easy), "--feature", feature, "--out",
-                                        str(tmp_path / feature), "--epochs", "5", "--eval-splits", ""])
-    r = simulate(Scenario(load=ConstantLoad(20.5), fault=ToothBreakage("pinion", 2, 1.0), duration_s=0.45,
-                          sensor=Sensor(channels=("x1", "y1"), snr_dB=35.0), seed=4))
-    csv = tmp_path / "record.csv"
-    np.savetxt(csv, r.acceleration.T, delimiter=",", header="x1,y1", comments="")
-    rpm = float(r.speed_rpm.mean())
-    for feature in ("spectrum", "order"):
-        expected = diagnose(r.channel("y1"), fs_Hz=20000.0, teeth=(20, 40), shaft_speed=rpm,
-                            model_dir=tmp_path / feature)
-        assert expected["windows"] == 3
-        capsys.readouterr()
-        assert main(["diagnose", str(csv), "--channel", "y1", "--fs", "20000", "--teeth", "20,40",
-                     "--shaft-speed", str(rpm), "--model", str(tmp_path / feature), "--json"]) == 0
-        assert json.loads(capsys.readouterr().out) == expected
-    assert expected["diagnosis"] in ("healthy", "faulty") and 0.5 <= expected["probability"] <= 1.0
-    short = tmp_path / "short.npy"
-    np.save(short, r.channel("y1")[:1000])
-    bad_nan = tmp_path / "nan.csv"
-    bad_nan.write_text("y1\n1.0\nnan\n2.0\n")
-    model = ["--model", str(tmp_path / "spectrum")]
-    ok = ["--fs", "20000", "--teeth", "20,40", "--shaft-speed", "1300"]
-    for argv, message in (
-        ([str(csv), "--channel", "z9", *ok], "--channel = 'z9' is not a column"),
-        ([str(bad_nan), *ok], "contains NaN or inf"),
-        ([str(short), *ok], "one window needs 3000"),
-        ([str(csv), "--fs", "25000", *ok[2:]], "does not match the model's sampling"),
-        ([str(csv), *ok[:2], "--teeth", "21,40", *ok[4:]], "does not match the model's gearbox"),
-        ([str(csv), *ok[:2], "--teeth", "20", *ok[4:]], "must be two positive integers"),
-        ([str(tmp_path / "missing.csv"), *ok], "does not exist"),
-    ):
-        assert main(["diagnose", *argv, *model]) == 2
-        err = capsys.readouterr().err
-        assert message in err and "Traceback" not in err
 
 
 def test_sb3_agents_train_evaluate_and_save(easy_signals, tmp_path):

@@ -116,19 +116,44 @@ def test_killed_build_reports_incomplete_and_resumes_to_the_same_data(quick_one_
     assert_same_data(quick_one_worker, out)
 
 
-def test_ood_load_test_split_holds_only_unseen_load_conditions(tmp_path):
+def test_ood_load_holds_out_what_each_test_set_names(tmp_path):
+    """The full benchmark's recipe (its quick twin differs in sizes and window length only): each held-out
+    split lies outside the training distribution in the respect its name says, and only there."""
     text = (ROOT / "datasets" / "ood-load.toml").read_text()
-    for big, small in (("size = 2048", "size = 32"), ("size = 512", "size = 16"), ("size = 1024", "size = 32")):
+    text = text[: text.index("[features.envelope]")]  # the spectrum alone: the splits are what is checked
+    for big, small in (("size = 2048", "size = 32"), ("size = 512", "size = 16"), ("size = 256", "size = 8")):
         text = text.replace(big, small)
     recipe = tmp_path / "ood-small.toml"
     recipe.write_text(text)
     build_dataset(recipe, tmp_path / "ood", workers=1)
-    train, test = (open_split(tmp_path / "ood", s).labels() for s in ("train", "test"))
+    split = {s: open_split(tmp_path / "ood", s) for s in ("train", "test", "gearboxes", "severity", "snr",
+                                                          "confound_load", "confound_fault")}
+    labels = {s: d.labels() for s, d in split.items()}
+    train, test = labels["train"], labels["test"]
     assert not set(train["load_family"]) & set(test["load_family"])
     f_train, f_test = train["load_frequency_Hz"], test["load_frequency_Hz"]
     assert np.all((f_test >= 8.0) & (f_test <= 20.0))
     assert not np.any((f_train > 8.0) & (f_train < 20.0))
     assert np.isfinite(f_train).any() and "constant" in set(train["load_family"])
+    # Unseen gearboxes: heavier blocks than any training draw, larger run-out, same teeth.
+    mass = {s: [split[s].scenario(i).transmission.gearbox.block1_mass_kg for i in range(len(labels[s]["faulty"]))]
+            for s in ("train", "gearboxes")}
+    assert min(mass["gearboxes"]) > max(mass["train"])
+    assert labels["gearboxes"]["runout_m"].min() > train["runout_m"].max()
+    # Incipient faults; noisy records.
+    faulty = labels["severity"]["faulty"]
+    assert faulty.any() and np.all((labels["severity"]["severity"][faulty] >= 0.05)
+                                   & (labels["severity"]["severity"][faulty] <= 0.3))
+    snr = [split["snr"].scenario(i).sensor.snr_dB for i in range(16)]
+    assert max(snr) <= 10.0 < min(split["train"].scenario(i).sensor.snr_dB for i in range(32))
+    # The confound: healthy under sines at a shaft frequency (wheel ~11.5 Hz, pinion ~23 Hz), faults under
+    # constant loads.
+    load, fault = labels["confound_load"], labels["confound_fault"]
+    assert not load["faulty"].any() and set(load["load_family"]) == {"sine"}
+    f = load["load_frequency_Hz"]
+    assert np.all(((f >= 11.0) & (f <= 12.0)) | ((f >= 22.0) & (f <= 24.0)))
+    assert fault["faulty"].all() and set(fault["load_family"]) == {"constant"}
+    assert set(fault["fault_type"]) <= {"crack", "spall", "breakage"}
 
 
 BAD_RECIPES = [

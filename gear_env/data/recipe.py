@@ -108,6 +108,7 @@ class Recipe:
         splits: split name -> ``Split``, in file order.
         features: feature name -> extractor (time-domain ones built with the
             sampler's sampling rate; angle-domain ones take the tachometer).
+        feature_params: feature name -> its kind and every field of its extractor (defaults included).
         text: the file's text; ``sha256`` its hash (the dataset's identity).
     """
 
@@ -224,7 +225,9 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
             features[fname] = from_dict(cls, args, cls.__name__)
         except (ValueError, TypeError) as err:
             raise RecipeError(f"{where}: [features.{fname}] {err}") from None
-        params[fname] = {"kind": kind} | args
+        # Every field, defaults included: a model's record then says exactly how its input was made
+        # (the scale above all: dB features are fed to the network as they are, linear ones as log10).
+        params[fname] = {"kind": kind} | to_dict(features[fname])
     angle = {fname: param["revolutions"] for fname, param in params.items() if param["kind"] in ANGLE_KINDS}
     for split, spec in splits.items() if angle else ():
         fewest, speed = _fewest_revolutions(spec.sampler)

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["classification_metrics"]
+__all__ = ["auc", "classification_metrics"]
 
 
 def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classes: list[str],
                            bins: int = 10) -> dict:
-    """Accuracy, balanced accuracy, per-class recall, confusion matrix and expected calibration error.
+    """Accuracy, balanced accuracy, per-class recall, confusion matrix and expected calibration error; for two
+    classes (healthy, faulty) also the AUC and the false-alarm rate.
 
-    Balanced accuracy is the mean recall over the classes present in ``labels``. The expected
+    Balanced accuracy is the mean recall over the classes present in ``labels``. The AUC is that of the
+    second class's probability (``auc``); the false-alarm rate is the share of the first class (healthy)
+    declared the second (faulty), None without such samples. The expected
     calibration error (ECE) bins the top probability into ``bins`` equal bins and averages
     |accuracy - confidence| weighted by the bin's share of samples (Guo et al. 2017).
     """
@@ -30,6 +33,10 @@ def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classe
     which = np.clip(np.digitize(confidence, edges[1:-1]), 0, bins - 1)
     ece = sum(abs(correct[which == b].mean() - confidence[which == b].mean()) * np.mean(which == b)
               for b in range(bins) if np.any(which == b))
+    binary = {}
+    if k == 2:
+        binary = {"auc": auc(probabilities[:, 1], labels == 1),
+                  "false_alarm_rate": float(confusion[0, 1] / support[0]) if support[0] else None}
     return {
         "samples": int(labels.size),
         "accuracy": float(correct.mean()),
@@ -38,4 +45,18 @@ def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classe
         "confusion_matrix": confusion.tolist(),
         "classes": list(classes),
         "expected_calibration_error": float(ece),
-    }
+    } | binary
+
+
+def auc(scores: np.ndarray, positive: np.ndarray) -> float | None:
+    """Area under the ROC curve of ``scores`` for the ``positive`` samples: the probability that a positive
+    scores above a negative, ties counting half (the Mann-Whitney U statistic over n1 n0); None unless both
+    kinds are present. The ranks are averaged over ties, so tied scores count half exactly."""
+    from scipy.stats import rankdata
+
+    scores, positive = np.asarray(scores, dtype=np.float64), np.asarray(positive, dtype=bool)
+    n1, n0 = int(positive.sum()), int((~positive).sum())
+    if n1 == 0 or n0 == 0:
+        return None
+    ranks = rankdata(scores)
+    return float((ranks[positive].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))

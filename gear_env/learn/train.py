@@ -49,6 +49,19 @@ def load_split(path: str | Path, split: str, feature: str, target: str = "faulty
     return prepare(raw, params.get("scale", "linear")), y, list(classes), labels
 
 
+def independent_labels(y: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Labels that carry nothing of ``y``: within each true class, the labels are dealt in the proportions of the
+    whole vector, at random places. A plain permutation leaves each true class a random majority of one label,
+    which a model of well-separated classes learns, and its test accuracy then lands near 0 or 1, not 0.5."""
+    y = np.asarray(y)
+    pool = np.sort(y)
+    out = np.empty_like(y)
+    for c in np.unique(y):
+        where = rng.permutation(np.flatnonzero(y == c))
+        out[where] = pool[np.linspace(0, len(y) - 1, len(where)).round().astype(int)]
+    return out
+
+
 def predict(model: nn.Module, x: np.ndarray, batch_size: int = 256) -> np.ndarray:
     """Class probabilities (n, k) in float64, batch by batch, without gradients."""
     model.eval()
@@ -68,7 +81,8 @@ def train_classifier(dataset: str | Path, feature: str, *, target: str = "faulty
     """Train on ``train_split`` and evaluate on ``eval_splits``.
 
     Seeding is in one place: ``seed`` drives the weights' initialization and the batch order.
-    ``shuffle_labels`` permutes the training labels (a control that must stay at chance).
+    ``shuffle_labels`` replaces the training labels by labels independent of the true ones
+    (``independent_labels``: a control that must stay at chance).
     Returns the model (on the CPU) and a record: the config, per-epoch losses, samples/s and
     the metrics of every evaluated split.
     """
@@ -81,7 +95,7 @@ def train_classifier(dataset: str | Path, feature: str, *, target: str = "faulty
     rng = np.random.default_rng(seed)
     x, y, classes, _ = load_split(dataset, train_split, feature, target)
     if shuffle_labels:
-        y = rng.permutation(y)
+        y = independent_labels(y, rng)
     dev = device()
     model = FeatureClassifier(x.shape[1:], len(classes)).to(dev)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
