@@ -193,9 +193,20 @@ def _diagnose(args: argparse.Namespace) -> int:
     keys = [k.strip() for arg in (args.channel or ["0"]) for k in arg.split(",") if k.strip()]
     if not keys:
         raise ValueError(f"--channel = {args.channel!r} names no channel")
+    speed_range = None
+    if args.speed_range is not None:
+        try:
+            speed_range = tuple(float(v) for v in args.speed_range.split(","))
+        except ValueError:
+            speed_range = ()
+        if len(speed_range) != 2 or not 0 < speed_range[0] < speed_range[1] < float("inf"):
+            raise ValueError(f"--speed-range = {args.speed_range!r} must be LOW,HIGH in rpm with 0 < LOW < HIGH "
+                             "(e.g. 1200,1500)")
+        if speed is not None:
+            raise ValueError("--speed-range estimates the speed when there is no --shaft-speed; give one of the two")
     record = read_record(args.signal, channels=None if keys == ["all"] else keys)
     result = diagnose(record, fs_Hz=args.fs, teeth=teeth, shaft_speed=speed, model_dir=args.model,
-                      threshold=args.threshold)
+                      threshold=args.threshold, speed_range_rpm=speed_range)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -288,6 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     diag.add_argument("--shaft-speed", default=None,
                       help="pinion shaft speed [rpm], or a file of tacho pulse times [s]; needed by order-domain "
                       "models only, checked whenever given")
+    diag.add_argument("--speed-range", default=None,
+                      help="LOW,HIGH [rpm]: no tachometer: estimate the pinion speed from the vibration within these "
+                      "bounds (order-domain models; gear_env.features.estimate_speed)")
     diag.add_argument("--channel", action="append", default=None,
                       help="channel name or index; several as y1,y2 or by repeating; 'all' for every channel "
                       "(default: the first)")

@@ -74,11 +74,15 @@ Speed
     or the tachometer's once-per-revolution pulse times [s] from the record's
     start. A speed is validated whenever it is given (a non-positive or
     non-finite rpm, fewer than 3 or non-increasing pulses are refused), also
-    for a model that does not use it. The hook for a vibration-based estimate
-    is ``speed_estimator``: a function (x, fs_Hz, mesh_order) -> pulse times
-    [s], called on the first channel when no speed is given, e.g. with
-    ``gear_env.features.speed`` (``lambda x, fs, z: estimate_speed(x, fs,
-    mesh_order=z, speed_range_rpm=(600, 1800)).tacho_times_s()``).
+    for a model that does not use it. Without a speed, ``speed_range_rpm``
+    (``--speed-range LOW,HIGH``, bounds of the pinion's speed over the record)
+    has it estimated from the first channel's vibration by
+    ``gear_env.features.estimate_speed`` (from where the mesh harmonics sit,
+    band-limited to half the lowest shaft frequency; docs/features.md, "Speed
+    without a tachometer"), and its pulses drive the feature. The estimate
+    follows a speed that changes slowly against the shaft; under load drops
+    or fluctuations faster than its band it errs by percent, so a tachometer
+    is better wherever there is one.
 
 Channels and the decision
     Each channel is diagnosed on its own (the models take one channel). A
@@ -102,7 +106,7 @@ a diagnosis.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -143,7 +147,7 @@ class Plan:
         mesh_ratio: Z1 / Z1' of the mesh-normalized angle (1: the pinion's own angle).
         window_s: the training windows' length [s].
         revolutions: the revolutions an order-domain feature reads (None: frequency kinds).
-        mesh_order: the record's mesh order Z1 (for ``speed_estimator``).
+        mesh_order: the record's mesh order Z1 (for the speed estimate).
         notes: what was adapted, one sentence each.
     """
 
@@ -362,7 +366,7 @@ def _virtual_tacho(tacho: np.ndarray, ratio: float, rpm: float | None, duration_
 
 
 def window_features(x: np.ndarray, p: Plan, shaft_speed: float | np.ndarray | None = None,
-                    speed_estimator: Callable[[np.ndarray, float, int], np.ndarray] | None = None,
+                    speed_range_rpm: tuple[float, float] | None = None,
                     ) -> tuple[np.ndarray, np.ndarray, float, list[str]]:
     """The model's feature of every window of every channel of ``x`` (samples, channels) at ``p.fs_Hz``.
 
@@ -375,7 +379,7 @@ def window_features(x: np.ndarray, p: Plan, shaft_speed: float | np.ndarray | No
     duration = x.shape[0] / fs
     notes: list[str] = []
     if p.kind in ANGLE_KINDS:  # the pulses first: the speed decides whether the rate holds the feature's orders
-        pulses, tacho, rpm = _pulses(x, p, shaft_speed, speed_estimator, notes)
+        pulses, tacho, rpm = _pulses(x, p, shaft_speed, speed_range_rpm, notes)
         fastest = 1.0 / float(np.min(np.diff(pulses)))  # [rev/s] of the (mesh-normalized) shaft
         top = _top_order(p)
         if top is not None and top * fastest > fs / 2:
@@ -428,18 +432,23 @@ def _windows(x: np.ndarray, count: int, n: int) -> np.ndarray:
 
 
 def _pulses(x: np.ndarray, p: Plan, shaft_speed: float | np.ndarray | None,
-            speed_estimator: Callable[[np.ndarray, float, int], np.ndarray] | None, notes: list[str]):
+            speed_range_rpm: tuple[float, float] | None, notes: list[str]):
     """(pulses of the mesh-normalized shaft, the pinion's pulses, the constant rpm or None) over the record."""
     fs = p.fs_Hz
     duration = x.shape[0] / fs
     rpm = float(shaft_speed) if shaft_speed is not None and np.ndim(shaft_speed) == 0 else None
     if shaft_speed is None:
-        if speed_estimator is None:
+        if speed_range_rpm is None:
             raise ValueError(f"--shaft-speed is needed: the model's {p.kind!r} feature is in the angle domain; give "
-                             "the pinion shaft speed in rpm, or a tachometer file of pulse times [s]")
-        # The hook for a vibration-based estimate (gear_env.features.speed): see the module docstring.
-        tacho = check_shaft_speed(speed_estimator(x[:, 0], fs, p.mesh_order), "the estimated speed's pulses")
-        notes.append(f"speed estimated from the vibration ({tacho.size} pulses)")
+                             "the pinion shaft speed in rpm, a tachometer file of pulse times [s], or "
+                             "--speed-range LOW,HIGH [rpm] to estimate it from the vibration")
+        from gear_env.features.speed import estimate_speed
+
+        estimate = estimate_speed(x[:, 0], fs, mesh_order=p.mesh_order, speed_range_rpm=speed_range_rpm)
+        tacho = check_shaft_speed(estimate.tacho_times_s(), "the estimated speed's pulses")
+        notes.append(f"no tachometer: the speed estimated from the vibration of the first channel, "
+                     f"{estimate.speed_rpm.min():.0f}-{estimate.speed_rpm.max():.0f} rpm "
+                     f"(band {estimate.bandwidth_Hz:.3g} Hz)")
     elif rpm is not None:
         tacho = np.arange(0.0, duration, 60.0 / rpm)
     else:
@@ -459,7 +468,7 @@ def _check_length(samples: int, n: int, fs: float, window_s: float) -> None:
 def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Sequence[int],
              model_dir: str | Path, shaft_speed: float | np.ndarray | None = None,
              channels: Sequence[str] | None = None, threshold: float = 0.5,
-             speed_estimator: Callable[[np.ndarray, float, int], np.ndarray] | None = None) -> dict[str, Any]:
+             speed_range_rpm: tuple[float, float] | None = None) -> dict[str, Any]:
     """Diagnose a record: per-window, per-channel and fused class probabilities, and the decision.
 
     Args:
@@ -471,7 +480,8 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
             record's start; needed by order-domain models only, validated whenever given.
         channels: the channels' names (default: the Record's, else "0", "1", ...).
         threshold: "faulty" when P(faulty) >= threshold.
-        speed_estimator: (x, fs_Hz, mesh_order) -> pulse times [s], used when no speed is given.
+        speed_range_rpm: (low, high) of the pinion's speed [rpm]: without ``shaft_speed``, an order-domain model
+            has the speed estimated from the vibration within it (module docstring).
 
     Returns:
         A JSON-ready dict: ``diagnosis``, ``probability`` (of that class), ``faulty_probability``,
@@ -523,7 +533,7 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
     if data.shape[0] < data.shape[1]:
         notes.append(f"the record has more channels ({data.shape[1]}) than samples ({data.shape[0]}): is it "
                      "stored as (channels, samples)? Records are (samples, channels)")
-    values, starts, window_s, more = window_features(data, p, speed, speed_estimator)
+    values, starts, window_s, more = window_features(data, p, speed, speed_range_rpm)
     notes += p.notes + more
     expected = tuple(model_record["config"]["input_shape"])
     if values.shape[2:] != expected[1:]:

@@ -304,15 +304,20 @@ def test_the_speed_is_asked_for_only_when_needed_and_always_checked(models, rec,
     a = _cli(capsys, *record, "--shaft-speed", files / "tacho.csv", "--model", models["order"], "--json")[1]
     b = _cli(capsys, *record, "--shaft-speed", tmp_path / "tacho.npy", "--model", models["order"], "--json")[1]
     assert json.loads(a)["probabilities"] == pytest.approx(json.loads(b)["probabilities"], abs=1e-9)
-    # The hook for a vibration-based estimate: called with the signal, its rate and the mesh order.
-    calls = []
-
-    def estimate(x, fs_Hz, mesh_order):
-        calls.append((x.shape, fs_Hz, mesh_order))
-        return rec.tacho_times_s
-
-    hooked = diagnose(rec.channel("y1"), fs_Hz=FS, teeth=(20, 40), model_dir=models["order"], speed_estimator=estimate)
-    assert calls == [((9000,), FS, 20)] and hooked["probabilities"] == pytest.approx(json.loads(a)["probabilities"])
+    # No tachometer: the speed estimated from the vibration within --speed-range; the same verdict as with the
+    # true pulses to within what the estimate's error (0.2-0.3 % here) moves the order spectrum.
+    code, out, err = _cli(capsys, *record, "--speed-range", "1200,1500", "--model", models["order"], "--json")
+    assert code == 0, err
+    estimated = json.loads(out)
+    assert any("no tachometer: the speed estimated from the vibration" in n for n in estimated["notes"])
+    assert estimated["faulty_probability"] == pytest.approx(json.loads(a)["faulty_probability"], abs=0.05)
+    for bad, message in (("1500,1200", "--speed-range = '1500,1200' must be LOW,HIGH in rpm with 0 < LOW < HIGH"),
+                         ("fast", "--speed-range = 'fast' must be LOW,HIGH")):
+        code, _, err = _cli(capsys, *record, "--speed-range", bad, "--model", models["order"])
+        assert code == 2 and message in err, err
+    code, _, err = _cli(capsys, *record, "--speed-range", "1200,1500", "--shaft-speed", "1300",
+                        "--model", models["order"])
+    assert code == 2 and "give one of the two" in err
 
 
 def test_the_rate_a_file_carries_is_used(models, rec, tmp_path, capsys):

@@ -11,6 +11,7 @@ returns a ``Feature``: float32 values of fixed shape with their axes.
 - ``FastKurtogram``, ``EnvelopeOrderSpectrum``: Antoni's fast kurtogram; the squared envelope in its band, in
   shaft orders (``kurtogram``).
 - ``ConditionIndicators``: RMS, kurtosis, FM0, FM4, NA4, M6A, M8A, ... of the synchronous average (``indicators``).
+- ``estimate_speed``, ``band_limited``: the shaft speed from the vibration, without a tachometer (``speed``).
 - ``featurize``: a set of extractors on a batch of signals, each angle-domain one with its pulses.
 - ``compact``, ``harmonic_band``: fixed small images for networks; ``ridge`` (``compact``).
 """
@@ -23,6 +24,7 @@ from gear_env.features.indicators import ConditionIndicators
 from gear_env.features.kurtogram import EnvelopeOrderSpectrum, FastKurtogram, Kurtogram
 from gear_env.features.order import OrderSpectrum, SynchronousAverage, order_track
 from gear_env.features.spectrum import EnvelopeSpectrum, Spectrum
+from gear_env.features.speed import band_limited, estimate_speed
 from gear_env.features.stft import STFT
 from gear_env.features.wigner import WignerVille
 
@@ -41,7 +43,9 @@ __all__ = [
     "Spectrum",
     "SynchronousAverage",
     "WignerVille",
+    "band_limited",
     "compact",
+    "estimate_speed",
     "featurize",
     "harmonic_band",
     "order_track",
