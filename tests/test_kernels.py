@@ -1,7 +1,11 @@
-"""The rule that keeps numba's disk cache from changing results (see gear_env.physics.kernels)."""
+"""The rules that keep numba's disk cache and compile order from changing results (see gear_env.physics.kernels)."""
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
+
+import numpy as np
 
 import gear_env
 from gear_env.physics.exact import _BATCH_SOURCE, _kernel_source
@@ -41,3 +45,44 @@ def test_no_kernel_calls_a_cached_kernel():
     for name, callees in (calls | _calls(generated)).items():
         if name in kernels or name in ("propagate", "batch"):
             assert not callees & (cached - {name}), f"kernel {name} calls the cached kernels {callees & cached}"
+
+
+def test_every_callee_sets_its_own_fastmath():
+    """A callee without ``fastmath`` inherits its first caller's (numba's ``inherit_if_not_set``)."""
+    unset = []
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef):
+                for d in node.decorator_list:
+                    target = ast.unparse(d.func if isinstance(d, ast.Call) else d)
+                    keywords = {k.arg for k in d.keywords} if isinstance(d, ast.Call) else set()
+                    if target in ("numba.njit", "njit", "numba.jit") and "fastmath" not in keywords:
+                        unset.append(f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name}")
+    assert not unset, f"numba callees without their own fastmath: {unset}"
+
+
+ORDER = """
+import sys, numba, numpy as np
+from gear_env.physics import exact
+rng = np.random.default_rng(0)
+lam = rng.normal(size=(2, 3, 16)) * 3e3 + 1j * rng.normal(size=(2, 3, 16)) * 5e4
+lam[0, 0, :4] *= 1e-6  # the series branch too
+forcing, te = (rng.normal(size=lam.shape) + 1j * rng.normal(size=lam.shape) for _ in range(2))
+if sys.argv[1] == "fastmath-first":  # a fastmath kernel compiles the shared callee first
+    numba.njit(fastmath={"contract"})(lambda x: exact._phi012(x)[1])(1e-2 + 1j)
+out = np.zeros((2, 3, 10, 16))
+exact._regular_table(lam, forcing, te, 1.25e-5, out)
+np.save(sys.argv[2], out)
+"""
+
+
+def test_a_shared_callee_gives_the_same_bits_whichever_kernel_compiles_it_first(tmp_path):
+    """The regression: ``exact._phi012``, called by the plain ``_regular_table`` and the fastmath exact step,
+    gave ``_regular_table`` other bits (6.8e-21 apart) when a fastmath kernel had compiled it first."""
+    outs = []
+    for mode in ("plain", "fastmath-first"):
+        env = {"NUMBA_CACHE_DIR": str(tmp_path / mode), "PATH": "/usr/bin:/bin"}
+        subprocess.run([sys.executable, "-c", ORDER, mode, str(tmp_path / f"{mode}.npy")], check=True, env=env,
+                       capture_output=True)
+        outs.append(np.load(tmp_path / f"{mode}.npy"))
+    assert np.array_equal(outs[0], outs[1])

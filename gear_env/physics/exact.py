@@ -245,8 +245,10 @@ class ExactSystems:
         return out
 
 
-# Called by kernels, so never cached alone (see physics.kernels).
-@numba.njit
+# Called by kernels, so never cached alone (see physics.kernels). Called by kernels with and without
+# fastmath, so it sets its own (physics.kernels: a callee that leaves it unset inherits it from whichever
+# caller compiles it first, and the process then gives other bits).
+@numba.njit(fastmath=False)
 def _phi012(x):
     """exp(x), phi1(x), phi2(x); series below |x| = 1e-3, where the closed forms cancel."""
     ex = cmath.exp(x)
@@ -255,7 +257,7 @@ def _phi012(x):
     return ex, (ex - 1.0) / x, (ex - 1.0 - x) / (x * x)
 
 
-@numba.njit
+@numba.njit(fastmath=False)
 def _regular_factors(lam, forcing, te_forcing, h, out):
     for b in range(lam.shape[0]):
         for j in range(lam.shape[1]):

@@ -7,7 +7,14 @@ callee loaded from numba's cache once gave other bits than a fresh compile
 together with its caller), which would make results depend on what the cache
 held. An entry kernel is cached together with the callees compiled into it, so
 the same machine code runs whether it was compiled here or loaded.
-tests/test_kernels.py checks the rule on the package's source, and
+
+Every callee sets ``fastmath`` itself. Numba lets a callee that leaves it
+unset inherit its first caller's, and keeps that compiled version for every
+later caller of the same types: a callee shared by a ``fastmath`` kernel and
+a plain one then gives bits that depend on which kernel the process compiled
+first, and an entry kernel cached by such a process carries them to others
+(a dataset once differed in 233 of 512 windows this way).
+tests/test_kernels.py checks both rules on the package's source, and
 tests/test_simulate.py checks the bits across processes with an empty, a
 partly filled and a full cache.
 

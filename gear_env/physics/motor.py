@@ -107,7 +107,7 @@ def _stable_slip(torque: np.ndarray, tb: float, sb: float, a: float, b: float) -
     return out
 
 
-@numba.njit  # compiled into the cached _stable_slip, never cached alone (see physics.kernels)
+@numba.njit(fastmath=False)  # compiled into the cached _stable_slip, never cached alone (see physics.kernels)
 def _stable_slip_row(torque, tb, sb, a, b, out):
     # Root of g(s) = (sb - s)^2 (a - b s^3) - s (Tb/T - 1) on [0, sb]: g is
     # strictly decreasing there (Motor checks a > b sb^3), g(0) > 0 >= g(sb).
