@@ -104,7 +104,8 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
         raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
     cfg = PRESETS[preset] | (settings or {})
     recipe = Path(recipe) if recipe else RECIPES / cfg["recipe"]
-    sets = scored_sets({name: 1 for name in load_recipe(recipe).splits})
+    parsed = load_recipe(recipe)
+    sets = scored_sets({name: 1 for name in parsed.splits})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -138,7 +139,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     train_s = time.perf_counter() - t1
     log(f"[3/3] agents: PPO on both envs x {len(cfg['agent_seeds'])} seeds (classifiers {train_s:.0f} s)")
     t2 = time.perf_counter()
-    agents = _agents(load_recipe(recipe), data, cfg, log)
+    agents = _agents(parsed, data, cfg, log)
     agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipe": str(recipe), "seeds": list(cfg["seeds"]), "epochs": cfg["epochs"],
               "splits": store.manifest["splits"], "test_sets": {k: list(v) for k, v in sets.items()},

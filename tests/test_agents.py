@@ -5,6 +5,7 @@ import runpy
 from pathlib import Path
 
 import pytest
+from easy_task import EASY_SAMPLER
 
 from gear_env.data import build_dataset
 
@@ -13,21 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 EASY = """name = "easy"
 seed = 5
 chunk_size = 16
-[sampler]
-duration_s = 0.15
-fault_probability = 0.5
-fault_kinds = ["breakage"]
-fault_wheels = ["pinion"]
-severity_range = [0.9, 1.0]
-fixed_loads = [{ kind = "constant", torque_Nm = 20.5 }]
-snr_dB_range = [30.0, 40.0]
-[sampler.solver]
-method = "newmark"
-max_frequency_error = 3e-4
-warmup_s = 0.05
-[sampler.realism]
-nuisances = []  # the clean task: an easy split, one gear stage (Newmark's step then fits the whole batch)
-[splits.train]
+""" + EASY_SAMPLER + """[splits.train]
 size = 96
 [splits.test]
 size = 48

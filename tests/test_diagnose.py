@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+from easy_task import EASY_SAMPLER
 from scipy.io import wavfile
 from scipy.signal import resample_poly
 
@@ -22,21 +23,7 @@ from gear_env.records import read_record
 TINY = """name = "tiny"
 seed = 5
 chunk_size = 16
-[sampler]
-duration_s = 0.15
-fault_probability = 0.5
-fault_kinds = ["breakage"]
-fault_wheels = ["pinion"]
-severity_range = [0.9, 1.0]
-fixed_loads = [{ kind = "constant", torque_Nm = 20.5 }]
-snr_dB_range = [30.0, 40.0]
-[sampler.solver]
-method = "newmark"
-max_frequency_error = 3e-4
-warmup_s = 0.05
-[sampler.realism]
-nuisances = []
-[splits.train]
+""" + EASY_SAMPLER + """[splits.train]
 size = 32
 [features.spectrum]
 kind = "spectrum"

@@ -1,0 +1,17 @@
+"""The easy task the learning tests share: severe pinion breakage or healthy, constant load, clean gear stage."""
+
+EASY_SAMPLER = """[sampler]
+duration_s = 0.15
+fault_probability = 0.5
+fault_kinds = ["breakage"]
+fault_wheels = ["pinion"]
+severity_range = [0.9, 1.0]
+fixed_loads = [{ kind = "constant", torque_Nm = 20.5 }]
+snr_dB_range = [30.0, 40.0]
+[sampler.solver]
+method = "newmark"
+max_frequency_error = 3e-4
+warmup_s = 0.05
+[sampler.realism]
+nuisances = []  # the clean task: an easy split, one gear stage (Newmark's step then fits the whole batch)
+"""
