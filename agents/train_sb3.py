@@ -7,6 +7,8 @@ windows used) are saved to ``--out``.
 
     python agents/train_sb3.py --env GearDiagnosis-v0 --observation spectrum --dataset results/benchmark/data
     python agents/train_sb3.py --env GearActiveDiagnosis-v0 --observation spectrum --algo dqn --window-s 0.1
+    python agents/train_sb3.py --env GearActiveDiagnosis-v0 --algo recurrent_ppo --observation posterior \
+        --classifier results/active/classifier --dataset results/active/episodes --max-windows 8
 """
 
 from __future__ import annotations
@@ -28,15 +30,17 @@ class Args:
     env: str = "GearDiagnosis-v0"
     """GearDiagnosis-v0 or GearActiveDiagnosis-v0"""
     algo: str = "ppo"
-    """ppo or dqn"""
+    """ppo, dqn or recurrent_ppo (sb3-contrib's RecurrentPPO, an LSTM policy)"""
     observation: str = "spectrum"
-    """the observation kind: swvd, stft, spectrum, envelope or order"""
+    """the observation kind: swvd, stft, spectrum, envelope, order, order_swvd, indicators; posterior (active env)"""
+    classifier: str = ""
+    """GearActiveDiagnosis-v0 with --observation posterior: the per-window model folder (its windows' length)"""
     dataset: str = ""
-    """GearDiagnosis-v0 only: replay episodes from this dataset (train split) instead of simulating"""
+    """replay episodes from this dataset (train split) instead of simulating"""
     eval_split: str = "test"
     """with --dataset: the split the agent is evaluated on"""
     window_s: float = 0.25
-    """window length when simulating [s]"""
+    """window length [s] (with --classifier: the classifier's)"""
     max_windows: int = 3
     """GearActiveDiagnosis-v0: the budget"""
     timesteps: int = 4096
@@ -50,13 +54,17 @@ class Args:
 
 
 def make_env(args: Args, split: str | None = None) -> gym.Env:
+    if args.classifier and args.env != "GearActiveDiagnosis-v0":
+        raise ValueError(f"--classifier applies to GearActiveDiagnosis-v0 (observation posterior), not {args.env}")
     kwargs: dict = {"observation": args.observation}
-    if args.env == "GearActiveDiagnosis-v0":
-        kwargs |= {"sampler": {"duration_s": args.window_s}, "max_windows": args.max_windows}
-    elif args.dataset:
+    if args.dataset:
         kwargs |= {"dataset": args.dataset, "split": split or "train"}
-    else:
-        kwargs |= {"sampler": {"duration_s": args.window_s}}
+    if args.env == "GearActiveDiagnosis-v0":
+        kwargs["max_windows"] = args.max_windows
+        if args.classifier:
+            kwargs["classifier"] = args.classifier
+    if not args.classifier and (args.env == "GearActiveDiagnosis-v0" or not args.dataset):
+        kwargs["sampler"] = {"duration_s": args.window_s}
     return gym.make(f"gear_env:{args.env}", **kwargs)
 
 

@@ -14,9 +14,10 @@ per test set and feature, as the mean and 95 % Student-t interval over the seeds
 - ``false_alarm_rate``: the share of healthy samples declared faulty.
 
 The detection rate of the local faults (crack, spall, breakage) against their severity is read on the
-validation and severity splits together, whose loads, gearboxes and noise are the training ones. The
-SB3 agents are run as before (``_agents``). Writes ``results.json``, ``results.md`` and figures into
-the output folder.
+validation and severity splits together, whose loads, gearboxes and noise are the training ones. An SB3
+PPO agent on ``GearDiagnosis-v0`` (``_agents``) gives the RL baseline; the agent that chooses how many
+windows to look at has its own benchmark (``gear_env.active_benchmark``). Writes ``results.json``,
+``results.md`` and figures into the output folder.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -40,9 +40,9 @@ __all__ = ["PRESETS", "TEST_SETS", "run_benchmark", "scored_sets"]
 
 PRESETS = {
     "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 15, "agent_seeds": (0, 1, 2),
-              "agent_steps": 4096, "agent_episodes": 128, "active_steps": 1024, "active_episodes": 64},
+              "agent_steps": 4096, "agent_episodes": 128},
     "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 20, "agent_seeds": (0, 1, 2),
-             "agent_steps": 8192, "agent_episodes": 256, "active_steps": 2048, "active_episodes": 128},
+             "agent_steps": 8192, "agent_episodes": 256},
 }
 TEST_SETS = {
     "in distribution": ("validation",),
@@ -57,7 +57,6 @@ METRICS = ("balanced_accuracy", "auc", "false_alarm_rate")
 SEVERITY_SPLITS = ("validation", "severity")
 SEVERITY_EDGES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
 LOCAL_FAULTS = ("crack", "spall", "breakage")
-ACTIVE_WINDOW_S, ACTIVE_MAX_WINDOWS = 0.1, 3
 T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447, 8: 2.365, 9: 2.306, 10: 2.262}
 
 
@@ -137,9 +136,9 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
             log(f"{feature:15s} balanced accuracy " + ", ".join(
                 f"{name} {row['balanced_accuracy']['mean']:.3f}" for name, row in rows[feature]["test_sets"].items()))
     train_s = time.perf_counter() - t1
-    log(f"[3/3] agents: PPO on both envs x {len(cfg['agent_seeds'])} seeds (classifiers {train_s:.0f} s)")
+    log(f"[3/3] agents: PPO on GearDiagnosis-v0 x {len(cfg['agent_seeds'])} seeds (classifiers {train_s:.0f} s)")
     t2 = time.perf_counter()
-    agents = _agents(parsed, data, cfg, log)
+    agents = _agents(data, cfg, log)
     agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipe": str(recipe), "seeds": list(cfg["seeds"]), "epochs": cfg["epochs"],
               "splits": store.manifest["splits"], "test_sets": {k: list(v) for k, v in sets.items()},
@@ -186,9 +185,9 @@ def _by_severity(runs: list[dict], labels: dict[str, dict]) -> dict[str, Any]:
             "mean": [b["mean"] for b in bins], "ci95": [b["ci95"] for b in bins]}
 
 
-def _agents(recipe, data: Path, cfg: dict, log) -> dict[str, Any]:
-    """SB3 PPO agents, per seed: on GearDiagnosis-v0 replayed from the dataset (one window, spectrum), and on
-    GearActiveDiagnosis-v0 simulated from each split's sampler (windows of 0.1 s, up to 3, spectrum)."""
+def _agents(data: Path, cfg: dict, log) -> dict[str, Any]:
+    """SB3 PPO agents on GearDiagnosis-v0 replayed from the dataset (one window, spectrum), per seed. The agent
+    that chooses how many windows to look at has its own benchmark (``gear_env.active_benchmark``)."""
     import gymnasium as gym
 
     from gear_env.learn.rl import evaluate_agent, make_agent
@@ -196,31 +195,21 @@ def _agents(recipe, data: Path, cfg: dict, log) -> dict[str, Any]:
     def one_shot(split: str) -> gym.Env:
         return gym.make("gear_env:GearDiagnosis-v0", observation="spectrum", dataset=str(data), split=split)
 
-    def active(split: str) -> gym.Env:
-        sampler = replace(recipe.splits[split].sampler, duration_s=ACTIVE_WINDOW_S)
-        return gym.make("gear_env:GearActiveDiagnosis-v0", observation="spectrum", sampler=sampler,
-                        max_windows=ACTIVE_MAX_WINDOWS)
-
-    out = {}
-    for name, make, steps, episodes in (
-            ("PPO, GearDiagnosis-v0 (spectrum, replay)", one_shot, cfg["agent_steps"], cfg["agent_episodes"]),
-            (f"PPO, GearActiveDiagnosis-v0 (spectrum, {ACTIVE_WINDOW_S} s windows, up to {ACTIVE_MAX_WINDOWS})",
-             active, cfg["active_steps"], cfg["active_episodes"])):
-        runs = []
-        for seed in cfg["agent_seeds"]:
-            model = make_agent(make("train"), "ppo", seed)
-            model.learn(total_timesteps=steps)
-            runs.append({split: evaluate_agent(model, make(split), episodes, seed + 1)
-                         for split in ("validation", "test")})
-            log(f"{name} seed {seed}: in {runs[-1]['validation']['balanced_accuracy']:.3f}, "
-                f"out {runs[-1]['test']['balanced_accuracy']:.3f}, windows {runs[-1]['test']['mean_windows']:.2f}")
-        out[name] = {
-            "in_distribution": _interval([r["validation"]["balanced_accuracy"] for r in runs]),
-            "out_of_distribution": _interval([r["test"]["balanced_accuracy"] for r in runs]),
-            "mean_windows": _interval([r["test"]["mean_windows"] for r in runs]),
-            "timesteps": steps, "episodes": episodes, "runs": runs,
-        }
-    return out
+    name = "PPO, GearDiagnosis-v0 (spectrum, replay)"
+    runs = []
+    for seed in cfg["agent_seeds"]:
+        model = make_agent(one_shot("train"), "ppo", seed)
+        model.learn(total_timesteps=cfg["agent_steps"])
+        runs.append({split: evaluate_agent(model, one_shot(split), cfg["agent_episodes"], seed + 1)
+                     for split in ("validation", "test")})
+        log(f"{name} seed {seed}: in {runs[-1]['validation']['balanced_accuracy']:.3f}, "
+            f"out {runs[-1]['test']['balanced_accuracy']:.3f}")
+    return {name: {
+        "in_distribution": _interval([r["validation"]["balanced_accuracy"] for r in runs]),
+        "out_of_distribution": _interval([r["test"]["balanced_accuracy"] for r in runs]),
+        "mean_windows": _interval([r["test"]["mean_windows"] for r in runs]),
+        "timesteps": cfg["agent_steps"], "episodes": cfg["agent_episodes"], "runs": runs,
+    }}
 
 
 def markdown(result: dict[str, Any]) -> str:

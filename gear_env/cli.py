@@ -161,6 +161,18 @@ def _benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _benchmark_active(args: argparse.Namespace) -> int:
+    from gear_env.active_benchmark import markdown, run_active_benchmark
+
+    _out_folder(args.out)
+    result = run_active_benchmark(args.out, workers=args.workers)
+    print(markdown(result))
+    total = result["build_s"] + result["classifier_s"] + result["agents_s"]
+    print(f"datasets {result['build_s']:.0f} s, classifier and scoring {result['classifier_s']:.0f} s, agents "
+          f"{result['agents_s']:.0f} s (total {total:.0f} s); results.json, results.md and figures in {args.out}")
+    return 0
+
+
 def _diagnose(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -323,6 +335,18 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--full", action="store_true", help="the full preset (ood-load) instead of quick (ood-quick)")
     bench.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
     bench.set_defaults(func=_benchmark)
+    active = sub.add_parser(
+        "benchmark-active", help="the active-diagnosis benchmark: an RL agent that chooses how many windows to "
+        "look at, against fixed-k classifiers", formatter_class=raw,
+        description="Build (or reuse) single windows and 8-window episodes of the realistic task, train a "
+        "per-window classifier (condition indicators), then compare fixed-k decisions (k = 1..8, mean log-odds "
+        "of the first k windows) with RecurrentPPO agents on GearActiveDiagnosis-v0 (observation 'posterior') at "
+        "three window costs over 3 seeds: balanced accuracy against mean windows used, in distribution and on "
+        "unseen loads, with the agents' learning curves.",
+        epilog="example:\n  gear-env benchmark-active --out results/active")
+    active.add_argument("--out", default="results/active", help="output folder (default: %(default)s)")
+    active.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
+    active.set_defaults(func=_benchmark_active)
     data = sub.add_parser("dataset", help="build datasets from recipes and inspect them",
                           description="Datasets: build a recipe into a Zarr store, or describe a built one.")
     dsub = data.add_subparsers(dest="dataset_command", required=True)

@@ -17,7 +17,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import gear_env  # noqa: F401 - registers the envs
 from gear_env import Scenario, SolverSettings, simulate
 from gear_env.data import build_dataset
-from gear_env.envs import OBSERVATION_KINDS, register_envs
+from gear_env.envs import OBSERVATION_KINDS, REWARD_THRESHOLD, register_envs
 
 FAST = {"duration_s": 0.25}  # short windows keep the tests quick; the default is 0.5 s
 IDS = ("GearDiagnosis-v0", "GearActiveDiagnosis-v0")
@@ -205,8 +205,8 @@ def test_active_env_budget_truncation_and_channels():
     k = 2  # binary classes; action k asks for the next window on channel 0
     obs, reward, terminated, truncated, info = env.step(k)
     assert reward == pytest.approx(-0.1) and not terminated and not truncated and obs["budget"][0] == 1.0
-    obs, reward, terminated, truncated, info = env.step(k)  # the budget is spent
-    assert truncated and not terminated and reward == pytest.approx(-0.1)
+    obs, reward, terminated, truncated, info = env.step(k)  # the budget is spent: undecided, the worst cost
+    assert terminated and not truncated and info["undecided"] and reward == pytest.approx(-0.1 - 5.0)
     env.reset(seed=1)
     _, reward, terminated, _, info = env.step(info["true_class"])
     assert terminated and reward == 0.0 and info["correct"]
@@ -227,17 +227,19 @@ def test_a_step_after_the_end_or_before_reset_is_refused(env_id):
 
 
 def test_the_active_env_enforces_its_own_budget():
-    """max_windows = 8 gives 8 windows, whatever the registration; the step after the budget truncates and
-    the episode is over."""
+    """max_windows = 8 gives 8 windows, whatever the registration; the step after the budget ends the episode
+    undecided."""
     env = gym.make("gear_env:GearActiveDiagnosis-v0", observation="spectrum", max_windows=8,
                    sampler={"duration_s": 0.05})
+    assert env.spec.max_episode_steps == 8 and env.spec.reward_threshold == REWARD_THRESHOLD
+    assert gym.make("gear_env:GearDiagnosis-v0", sampler=FAST).spec.max_episode_steps == 1
     env.reset(seed=0)
     look = 2  # binary classes: action 2 asks for the next window on channel 0
     for windows in range(2, 9):
         _, _, terminated, truncated, info = env.step(look)
         assert not (terminated or truncated) and info["windows_used"] == windows
-    _, _, terminated, truncated, _ = env.step(look)
-    assert truncated and not terminated
+    _, _, terminated, truncated, info = env.step(look)
+    assert terminated and not truncated and info["undecided"] and "declared" not in info
     with pytest.raises(RuntimeError, match="the episode has ended"):
         env.step(0)
 
@@ -280,7 +282,7 @@ def test_bad_configuration_raises_naming_the_argument(kwargs, match):
 
 
 def test_bad_active_configuration():
-    with pytest.raises(ValueError, match=r"max_windows = 0 must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"max_windows = 0 must be an integer from 1 to 64"):
         gym.make("gear_env:GearActiveDiagnosis-v0", max_windows=0)
     with pytest.raises(ValueError, match=r"window_cost = -0.5 must be a finite number >= 0"):
         gym.make("gear_env:GearActiveDiagnosis-v0", window_cost=-0.5)

@@ -2,10 +2,11 @@
 and ``GearActiveDiagnosis-v0`` (look again at a cost, or decide)."""
 
 from gear_env.envs.active import DEFAULT_MAX_WINDOWS, GearActiveDiagnosisEnv
+from gear_env.envs.common import REWARD_THRESHOLD
 from gear_env.envs.diagnosis import GearDiagnosisEnv, GearDiagnosisVectorEnv
 from gear_env.envs.observation import OBSERVATION_KINDS
 
-__all__ = ["DEFAULT_MAX_WINDOWS", "OBSERVATION_KINDS", "GearActiveDiagnosisEnv", "GearDiagnosisEnv",
+__all__ = ["DEFAULT_MAX_WINDOWS", "OBSERVATION_KINDS", "REWARD_THRESHOLD", "GearActiveDiagnosisEnv", "GearDiagnosisEnv",
            "GearDiagnosisVectorEnv", "register_envs"]
 
 
@@ -13,13 +14,15 @@ def register_envs() -> None:
     """Register the envs with Gymnasium (idempotent: a second call changes nothing).
 
     ``gym.make`` returns the env itself, unwrapped: each env ends its own episodes (one decision, or the
-    active env's ``max_windows`` budget, whatever the registration says), refuses ``step`` before
-    ``reset`` and after the end, and passes both env checkers as ``gym.make`` returns it (the tests run
+    active env's ``max_windows`` budget) and reports that limit as ``env.spec.max_episode_steps``; the ids
+    register none, because ``gym.make`` would wrap every env in a ``TimeLimit`` of the registered one
+    whatever its budget. Both register ``reward_threshold`` (``REWARD_THRESHOLD``). Each env refuses ``step``
+    before ``reset`` and after the end, and passes both env checkers as ``gym.make`` returns it (the tests run
     them), so no ``TimeLimit``, order enforcing or passive checker wrapper is added.
     """
     import gymnasium as gym
 
-    bare = dict(order_enforce=False, disable_env_checker=True)
+    bare = dict(order_enforce=False, disable_env_checker=True, reward_threshold=REWARD_THRESHOLD)
     specs = {
         "GearDiagnosis-v0": dict(entry_point="gear_env.envs:GearDiagnosisEnv",
                                  vector_entry_point="gear_env.envs:GearDiagnosisVectorEnv", **bare),

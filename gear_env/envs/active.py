@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -11,30 +12,34 @@ from gymnasium import spaces
 from gear_env.envs.common import (
     RENDER_MODES,
     Diagnosis,
+    OwnEpisodeLimit,
+    base_info,
     check_render_mode,
-    class_of,
     render_window,
     show,
     window_tacho,
 )
-from gear_env.envs.observation import Observer
+from gear_env.envs.observation import OBSERVATION_KINDS, Observer
+from gear_env.envs.posterior import Posterior
 from gear_env.sampler import ScenarioSampler
 from gear_env.simulate import simulate
 
 __all__ = ["GearActiveDiagnosisEnv"]
 
 DEFAULT_MAX_WINDOWS = 4
+MAX_WINDOWS = 64
+"""The largest budget: 64 windows of the default 0.5 s are 32 s of signal per episode."""
 
 
-class GearActiveDiagnosisEnv(gym.Env):
+class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     """
     ## Description
 
     Sequential diagnosis of the gearbox of `GearDiagnosis-v0`. The episode's scenario is
-    simulated for `max_windows` consecutive windows; the agent starts with the first window
+    recorded for `max_windows` consecutive windows; the agent starts with the first window
     of the first channel and, each step, either asks for the next window (from any recorded
     channel) at a cost, or declares a class. A good agent looks longer only when the evidence
-    is ambiguous, e.g. under a load cycle whose frequency is close to a shaft frequency.
+    is ambiguous.
 
     ## Action Space
 
@@ -43,34 +48,49 @@ class GearActiveDiagnosisEnv(gym.Env):
 
     ## Observation Space
 
-    `Dict`: `"latest"` the latest window's observation (one channel, the kind chosen by
-    `observation`, shaped as in `GearDiagnosis-v0`), `"mean"` the running mean of all windows
-    seen so far (same space), `"budget"` float32 `(1,)` in [0, 1], the fraction of
-    `max_windows` used.
+    `Dict`: `"latest"` the latest window's observation, `"mean"` the running mean over the windows
+    seen so far (same space), `"budget"` float32 `(1,)` in [0, 1], the fraction of `max_windows`
+    used. A window's observation is one channel's, of the kind chosen by `observation`:
+    a feature (shaped as in `GearDiagnosis-v0`), or with `observation="posterior"` the
+    float32 `(1,)` log-odds `log P(faulty) - log P(healthy)` that a fixed per-window classifier
+    (`classifier`) gives the window, clipped to +-10. Its running mean is the evidence gathered so
+    far: a sequential test stops once it is far enough from zero.
 
     ## Rewards
 
     `-window_cost` for every window asked for; on the decision, minus its cost
-    (`costs[true, declared]`, default 0 right, 5 missed fault, 1 false alarm / wrong type).
+    (`costs[true, declared]`, default 0 right, 5 missed fault, 1 false alarm / wrong type); asking past
+    the budget, minus the window's and the worst decision's cost.
 
     ## Starting State
 
     A scenario drawn from the sampler with `self.np_random`, simulated for
-    `max_windows x window_s`; the first window of the first channel is observed.
+    `max_windows x window_s` (or, in replay mode, a stored sample drawn with `self.np_random`);
+    every window of every channel is observed at reset, and the first window of the first channel
+    is shown.
 
     ## Episode End
 
-    Terminates on a decision. Truncates when a window is asked for with the budget spent
-    (reward `-window_cost`). `info` as in `GearDiagnosis-v0`, plus `windows_used`.
+    Terminates on a decision, or, undecided, when a window is asked for with the budget spent: that
+    step costs `window_cost` plus the worst decision's cost (`costs.max()`), so running out the budget
+    never pays better than deciding (`info["undecided"]` is then True). An episode lasts at most
+    `max_windows` steps: `env.spec.max_episode_steps` as `gym.make` returns it. `info` as in
+    `GearDiagnosis-v0`, plus `windows_used`.
 
     ## Arguments
 
-    - `observation`: one kind (`"swvd"`, `"stft"`, `"spectrum"`, `"envelope"`, `"order"`).
+    - `observation`: one kind (`"swvd"`, `"stft"`, `"spectrum"`, `"envelope"`, `"order"`,
+      `"order_swvd"`, `"indicators"`), or `"posterior"` with `classifier`.
+    - `classifier`: `"posterior"` only: the folder of a healthy/faulty model saved by
+      `agents/train_classifier.py` or `gear-env benchmark` (`models/<feature>/seed<k>`), trained on
+      windows of the env's length and rate (the default sampler takes them from it).
     - `classes`, `costs`, `sampler`, `render_mode`: as in `GearDiagnosis-v0` (the sampler's
       `duration_s` is the window length; its `channels` the channels one can ask for).
-    - `max_windows`: the budget (default 4), enforced by the env: the step after the last window is
-      truncated.
+      `reset(options=...)` takes the same keys (`"sampler"`, `"scenario"`), validated alike.
+    - `max_windows`: the budget (default 4, at most 64), enforced by the env.
     - `window_cost`: cost of each window after the first (default 0.05).
+    - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset that stores
+      signals at least `max_windows x window_s` long; every window is observed once, at construction.
 
     ## Version History
 
@@ -82,61 +102,100 @@ class GearActiveDiagnosisEnv(gym.Env):
 
     def __init__(self, observation: str = "swvd", classes: str = "binary", costs=None,
                  sampler: ScenarioSampler | dict | None = None, max_windows: int = DEFAULT_MAX_WINDOWS,
-                 window_cost: float = 0.05, render_mode: str | None = None):
-        if not isinstance(observation, str):
-            raise ValueError(f"observation = {observation!r} must be a single kind for the active env")
-        if isinstance(max_windows, bool) or not isinstance(max_windows, int) or max_windows < 1:
-            raise ValueError(f"max_windows = {max_windows!r} must be an integer >= 1")
-        if not isinstance(window_cost, int | float) or not np.isfinite(window_cost) or window_cost < 0:
-            raise ValueError(f"window_cost = {window_cost!r} must be a finite number >= 0")
+                 window_cost: float = 0.05, classifier: str | Path | None = None, dataset: str | Path | None = None,
+                 split: str = "train", render_mode: str | None = None):
+        if observation != "posterior" and observation not in OBSERVATION_KINDS:
+            raise ValueError(f"observation = {observation!r} must be one kind of {OBSERVATION_KINDS} or 'posterior' "
+                             "for the active env")
+        if (observation == "posterior") != (classifier is not None):
+            raise ValueError(f"classifier = {classifier!r}: observation 'posterior' needs a classifier folder, and "
+                             f"only it takes one (observation = {observation!r})")
+        if (isinstance(max_windows, bool) or not isinstance(max_windows, int)
+                or not 1 <= max_windows <= MAX_WINDOWS):
+            raise ValueError(f"max_windows = {max_windows!r} must be an integer from 1 to {MAX_WINDOWS}")
+        if dataset is None and split != "train":
+            raise ValueError(f"split = {split!r} applies to replay mode only: give dataset= too")
         check_render_mode(render_mode)
-        self.diagnosis = Diagnosis(observation, classes, costs, sampler)
+        posterior = observation == "posterior"
+        if posterior and classes != "binary":
+            raise ValueError(f"classes = {classes!r}: the posterior observation is a healthy/faulty log-odds; "
+                             "use classes='binary'")
+        self.diagnosis = Diagnosis(None, classes, costs, _sampler_defaults(sampler, classifier, dataset))
         d = self.diagnosis
         self.channels = d.sampler.channels
-        self.observer = Observer(observation, d.sampler.sample_rate_Hz, d.n, 1,
-                                 mesh_order=d.sampler.transmission.gearbox.pinion_teeth)
-        self.max_windows, self.window_cost, self.render_mode = max_windows, float(window_cost), render_mode
-        one = self.observer.space
+        fs, teeth = d.sampler.sample_rate_Hz, d.sampler.transmission.gearbox
+        self.posterior = Posterior(classifier, fs, d.n, (teeth.pinion_teeth, teeth.wheel_teeth)) if posterior else None
+        self.observer = None if posterior else Observer(observation, fs, d.n, 1, mesh_order=teeth.pinion_teeth)
+        one = (self.posterior or self.observer).space
+        self.max_windows, self.window_cost, self.render_mode = max_windows, window_cost, render_mode
+        self.episode_steps = max_windows
+        self.undecided_cost = float(d.costs.max())
         self.observation_space = spaces.Dict({"latest": one, "mean": one,
                                               "budget": spaces.Box(0.0, 1.0, (1,), np.float32)})
         self.action_space = spaces.Discrete(len(d.classes) + len(self.channels))
-        self._record = None
+        self.replay = None if dataset is None else _ActiveReplay(dataset, split, self)
+        d.replay = self.replay  # so that reset options are refused in replay mode, as in GearDiagnosis-v0
+        self._looks = None
 
-    def _window(self, index: int, channel: int) -> Any:
-        start = index * self.diagnosis.n
-        x = self._record.acceleration[channel: channel + 1, start: start + self.diagnosis.n][None]
-        tacho = window_tacho(self._record.tacho_times_s, start / self.diagnosis.sampler.sample_rate_Hz,
-                             self.diagnosis.window_s)
-        return self.observer(x, [tacho])[0]
+    @property
+    def window_cost(self) -> float:
+        """The cost of each window after the first; it may be changed between episodes (a sweep of costs
+        over one replayed dataset then observes its windows once)."""
+        return self._window_cost
+
+    @window_cost.setter
+    def window_cost(self, value: float) -> None:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
+            raise ValueError(f"window_cost = {value!r} must be a finite number >= 0")
+        self._window_cost = float(value)
+
+    def looks(self, acceleration: np.ndarray, tacho_times_s: np.ndarray) -> np.ndarray:
+        """Every window's observation of a record (channels, samples): (max_windows, channels, *one window's)."""
+        d, w = self.diagnosis, self.max_windows
+        if self.posterior is not None:
+            return self.posterior(acceleration, tacho_times_s, w)
+        fs, c = d.sampler.sample_rate_Hz, acceleration.shape[0]
+        windows = acceleration[:, : w * d.n].reshape(c, w, d.n).transpose(1, 0, 2).reshape(w * c, 1, d.n)
+        tachos = [window_tacho(tacho_times_s, i * d.n / fs, d.n, fs) for i in range(w) for _ in range(c)]
+        out = self.observer(np.ascontiguousarray(windows), tachos)
+        return out.reshape(w, c, *out.shape[1:])
 
     def _observation(self) -> dict[str, np.ndarray]:
+        dtype = self.observation_space["mean"].dtype
         mean = np.mean(self._seen, axis=0)
-        if self.observer.space.dtype == np.uint8:
-            mean = np.round(mean).astype(np.uint8)
-        return {"latest": self._seen[-1].copy(), "mean": mean.astype(self.observer.space.dtype),
+        if dtype == np.uint8:
+            mean = np.round(mean)
+        return {"latest": self._seen[-1].copy(), "mean": mean.astype(dtype),
                 "budget": np.array([len(self._seen) / self.max_windows], dtype=np.float32)}
 
     def _info(self, action: int | None = None) -> dict[str, Any]:
-        labels = self._record.scenario.labels
-        info = {"true_class": class_of(labels, self.diagnosis.classes),
-                **{k: v for k, v in labels.items() if v is not None},
-                "scenario_json": self._record.scenario.to_json(indent=None), "windows_used": len(self._seen)}
+        info = dict(self._base_info) | {"windows_used": len(self._seen)}
         if action is not None and action < len(self.diagnosis.classes):
             info["declared"], info["correct"] = int(action), bool(action == info["true_class"])
         return info
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        (scenario,) = self.diagnosis.scenarios(options, [self.np_random], self.max_windows * self.diagnosis.window_s)
-        self._record = simulate(scenario)
-        self._seen = [self._window(0, 0)]
+        d = self.diagnosis
+        if self.replay is not None:
+            d.check_options(options)  # replay takes none
+            self._index = int(self.np_random.integers(len(self.replay)))
+            self._looks, self._base_info = self.replay.episode(self._index)
+            self._acceleration = None  # read from the dataset only to render
+        else:
+            (scenario,) = d.scenarios(options, [self.np_random], self.max_windows * d.window_s)
+            record = simulate(scenario)
+            self._looks = self.looks(record.acceleration, record.tacho_times_s)
+            self._base_info = base_info(d, scenario)
+            self._acceleration = record.acceleration
+        self._seen = [self._looks[0, 0]]
         self._next = 1
         self._channel = 0
         self._ended = False
         return self._observation(), self._info()
 
     def step(self, action):
-        if self._record is None:
+        if self._looks is None:
             raise RuntimeError("call reset() before step()")
         if self._ended:
             raise RuntimeError("the episode has ended (decided, or its window budget spent): call reset() before "
@@ -149,22 +208,82 @@ class GearActiveDiagnosisEnv(gym.Env):
             self._ended = True
             info = self._info(action)
             return self._observation(), self.diagnosis.reward(info["true_class"], action), True, False, info
-        if self._next >= self.max_windows:
-            self._ended = True  # the env's own budget, whatever the registration
-            return self._observation(), -self.window_cost, False, True, self._info()
+        if self._next >= self.max_windows:  # the env's own budget: no window is left, the episode ends undecided
+            self._ended = True
+            info = self._info() | {"undecided": True}
+            return self._observation(), -self.window_cost - self.undecided_cost, True, False, info
         self._channel = action - k
-        self._seen.append(self._window(self._next, self._channel))
+        self._seen.append(self._looks[self._next, self._channel])
         self._next += 1
         return self._observation(), -self.window_cost, False, False, self._info()
 
     def render(self):
-        if self.render_mode is None or self._record is None:
+        if self.render_mode is None or self._looks is None:
             return None
-        start = (self._next - 1) * self.diagnosis.n
-        window = self._record.acceleration[self._channel: self._channel + 1, start: start + self.diagnosis.n]
+        if self._acceleration is None:
+            self._acceleration = self.replay.signal(self._index)
+        n = self.diagnosis.n
+        start = (self._next - 1) * n
+        window = self._acceleration[self._channel: self._channel + 1, start: start + n]
         image = render_window(window, self.diagnosis.sampler.sample_rate_Hz,
                               f"window {self._next}/{self.max_windows}, channel {self.channels[self._channel]}")
         if self.render_mode == "human":
             show(image)
             return None
         return image
+
+
+def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, dataset) -> ScenarioSampler | dict | None:
+    """The sampler, its unset window length and rate taken from the classifier, its unset rate and channels
+    from the replayed dataset."""
+    if isinstance(sampler, ScenarioSampler) or (classifier is None and dataset is None):
+        return sampler
+    if sampler is not None and not isinstance(sampler, dict):
+        raise ValueError(f"sampler = {sampler!r} must be a ScenarioSampler or a dict of its fields")
+    given = dict(sampler or {})
+    if dataset is not None:
+        from gear_env.data.read import DatasetSplit
+
+        manifest = DatasetSplit(dataset, "train").store.manifest
+        given = {"sample_rate_Hz": manifest["sample_rate_Hz"], "channels": manifest["channels"]} | given
+    if classifier is not None:
+        from gear_env.learn import load_model
+
+        signal = load_model(classifier)[1]["signal"]
+        given = {"duration_s": signal["window_samples"] / signal["sample_rate_Hz"],
+                 "sample_rate_Hz": signal["sample_rate_Hz"]} | given
+    return given
+
+
+class _ActiveReplay:
+    """Episodes from a built dataset that stores signals: every window of every stored sample observed once."""
+
+    def __init__(self, path: str | Path, split: str, env: GearActiveDiagnosisEnv):
+        from gear_env.data.read import DatasetSplit
+
+        d = env.diagnosis
+        self.data = DatasetSplit(path, split)
+        manifest = self.data.store.manifest
+        need = env.max_windows * d.window_s
+        fs = d.sampler.sample_rate_Hz
+        if (manifest["sample_rate_Hz"] != fs or tuple(manifest["channels"]) != tuple(env.channels)
+                or manifest["duration_s"] < need - 1e-12):
+            raise ValueError(f"dataset = {str(path)!r} stores {manifest['duration_s']} s at "
+                             f"{manifest['sample_rate_Hz']} Hz on channels {list(manifest['channels'])}; the env "
+                             f"needs {env.max_windows} windows of {d.window_s:g} s ({need:g} s) at {fs} Hz on "
+                             f"{list(env.channels)}")
+        signals = self.data.signals  # raises if the dataset stores none
+        self.looks = []
+        for start in range(0, len(self.data), 64):  # block by block: one read per stored chunk, bounded memory
+            block = np.asarray(signals[start: start + 64], dtype=np.float64)
+            self.looks += [env.looks(x, self.data.tacho(start + j)) for j, x in enumerate(block)]
+        self.infos = [base_info(d, self.data.scenario(i)) for i in range(len(self.data))]
+
+    def __len__(self) -> int:
+        return len(self.looks)
+
+    def episode(self, i: int) -> tuple[np.ndarray, dict[str, Any]]:
+        return self.looks[i], self.infos[i]
+
+    def signal(self, i: int) -> np.ndarray:
+        return np.asarray(self.data.signals[i], dtype=np.float64)

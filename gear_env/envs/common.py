@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import fields, replace
@@ -16,7 +17,7 @@ from gear_env.sampler import ScenarioSampler
 from gear_env.scenario import Scenario
 from gear_env.serialize import from_dict
 
-__all__ = ["Diagnosis", "class_of", "default_costs", "fresh"]
+__all__ = ["Diagnosis", "base_info", "class_of", "default_costs", "fresh"]
 
 CLASS_SETS = {"binary": ("healthy", "faulty"), "fault_type": FAULT_CLASSES}
 
@@ -30,6 +31,15 @@ def default_costs(classes: Sequence[str]) -> np.ndarray:
     return cost
 
 
+def base_info(diagnosis: Diagnosis, scenario: Scenario) -> dict[str, Any]:
+    """An episode's info before its decision: the true class, the scenario's labels and its JSON. Labels that
+    do not apply (None, or NaN for an absent nuisance) are left out: NaN != NaN would make equal infos differ."""
+    labels = scenario.labels
+    present = {k: v for k, v in labels.items() if v is not None and not (isinstance(v, float) and math.isnan(v))}
+    return {"true_class": class_of(labels, diagnosis.classes), **present,
+            "scenario_json": scenario.to_json(indent=None)}
+
+
 def class_of(labels: dict[str, Any], classes: Sequence[str]) -> int:
     """Index of a scenario's true class."""
     if tuple(classes) == CLASS_SETS["binary"]:
@@ -41,7 +51,7 @@ class Diagnosis:
     """Validated configuration and the machinery both envs use.
 
     Args:
-        observation: an observation kind or a list of them (a ``Dict`` space).
+        observation: an observation kind or a list of them (a ``Dict`` space); None: the env observes itself.
         classes: ``"binary"`` (healthy/faulty) or ``"fault_type"`` (healthy + the fault kinds).
         costs: (k, k) matrix, cost of declaring j when the truth is i (rewards are minus costs).
         sampler: a ``ScenarioSampler`` or a dict of its fields (default: 0.5 s windows, y1, all loads
@@ -49,11 +59,11 @@ class Diagnosis:
         dataset, split: replay episodes from a built dataset that stores signals instead of simulating.
     """
 
-    def __init__(self, observation: str | Sequence[str] = "swvd", classes: str = "binary",
+    def __init__(self, observation: str | Sequence[str] | None = "swvd", classes: str = "binary",
                  costs: Sequence[Sequence[float]] | None = None, sampler: ScenarioSampler | dict | None = None,
                  dataset: str | None = None, split: str = "train"):
-        kinds = [observation] if isinstance(observation, str) else list(observation)
-        if not kinds or len(set(kinds)) != len(kinds):
+        kinds = [] if observation is None else [observation] if isinstance(observation, str) else list(observation)
+        if observation is not None and (not kinds or len(set(kinds)) != len(kinds)):
             raise ValueError(f"observation = {observation!r} must be a kind or a non-empty list of distinct kinds "
                              f"from {OBSERVATION_KINDS}")
         if classes not in CLASS_SETS:
@@ -157,6 +167,30 @@ class Diagnosis:
                              f"{needed_s!r} s")
 
 
+REWARD_THRESHOLD = -0.25
+"""Registered ``reward_threshold`` of both envs: a mean reward that halves the cost of the best blind answer
+under the default costs and fault probability 0.5 (always "faulty": a false alarm, cost 1, half the time)."""
+
+
+class OwnEpisodeLimit:
+    """Gives ``env.spec.max_episode_steps`` the env's own limit, ``self.episode_steps``.
+
+    ``gym.make`` wraps an env in a ``TimeLimit`` of the registered ``max_episode_steps`` whatever the
+    arguments, which would cap every budget but one; so the ids register none, each env ends its own
+    episodes, and the spec that ``gym.make`` hands the env is stored with the env's own limit.
+    """
+
+    episode_steps: int
+
+    @property
+    def spec(self):
+        return getattr(self, "_spec", None)
+
+    @spec.setter
+    def spec(self, value) -> None:
+        self._spec = None if value is None else replace(value, max_episode_steps=self.episode_steps)
+
+
 def fresh(observation: Any) -> Any:
     """A copy of an observation: an env never hands out data it keeps (the checkers test this)."""
     if isinstance(observation, dict):
@@ -173,10 +207,11 @@ def _sampler(sampler: ScenarioSampler | dict | None) -> ScenarioSampler:
     return from_dict(ScenarioSampler, base | (sampler or {}), "ScenarioSampler")
 
 
-def window_tacho(tacho_times_s: np.ndarray, start_s: float, window_s: float) -> np.ndarray:
-    """Pulses inside [start, start + window), relative to the window's start."""
+def window_tacho(tacho_times_s: np.ndarray, start_s: float, n: int, fs_Hz: float) -> np.ndarray:
+    """Pulses within the window of ``n`` samples from ``start_s``, relative to its start: from its first sample
+    to its last, (n - 1) / fs (a pulse between the last sample and the next window lies outside both)."""
     t = tacho_times_s - start_s
-    return t[(t >= 0) & (t < window_s)]
+    return t[(t >= 0) & (t <= (n - 1) / fs_Hz)]
 
 
 class _Replay:
@@ -191,7 +226,7 @@ class _Replay:
                              f"the env needs {diagnosis.window_s} s windows at {fs} Hz")
         signals = data.signals[:][..., : diagnosis.n].astype(np.float64)
         scenarios = [data.scenario(i) for i in range(len(data))]
-        tachos = [window_tacho(data.tacho(i), 0.0, diagnosis.window_s) for i in range(len(data))]
+        tachos = [window_tacho(data.tacho(i), 0.0, diagnosis.n, fs) for i in range(len(data))]
         self.observations = diagnosis.observe(signals, tachos)
         self.scenarios = scenarios
         self.windows = signals

@@ -14,15 +14,15 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 from gear_env.envs.common import (
     RENDER_MODES,
     Diagnosis,
+    OwnEpisodeLimit,
+    base_info,
     check_render_mode,
-    class_of,
     fresh,
     render_window,
     show,
     window_tacho,
 )
 from gear_env.sampler import ScenarioSampler
-from gear_env.scenario import Scenario
 from gear_env.simulate import simulate_batch
 
 __all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
@@ -33,19 +33,13 @@ def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | 
     if diag.replay is not None:
         diag.check_options(options)  # replay takes none
         picks = [int(rng.integers(len(diag.replay))) for rng in rngs]
-        return [diag.replay.episode(i, _base_info) for i in picks]
+        return [diag.replay.episode(i, base_info) for i in picks]
     scenarios = diag.scenarios(options, rngs, diag.window_s)
     responses = simulate_batch(scenarios)
     windows = np.stack([r.acceleration[:, : diag.n] for r in responses])
-    tachos = [window_tacho(r.tacho_times_s, 0.0, diag.window_s) for r in responses]
-    return [{"scenario": s, "observation": o, "window": w, "info": _base_info(diag, s)}
+    tachos = [window_tacho(r.tacho_times_s, 0.0, diag.n, diag.sampler.sample_rate_Hz) for r in responses]
+    return [{"scenario": s, "observation": o, "window": w, "info": base_info(diag, s)}
             for s, o, w in zip(scenarios, diag.observe(windows, tachos), windows, strict=True)]
-
-
-def _base_info(diag: Diagnosis, scenario: Scenario) -> dict[str, Any]:
-    labels = scenario.labels
-    return {"true_class": class_of(labels, diag.classes), **{k: v for k, v in labels.items() if v is not None},
-            "scenario_json": scenario.to_json(indent=None)}
 
 
 def _info(diag: Diagnosis, episode: dict[str, Any], action: int | None = None) -> dict[str, Any]:
@@ -56,7 +50,7 @@ def _info(diag: Diagnosis, episode: dict[str, Any], action: int | None = None) -
     return info
 
 
-class GearDiagnosisEnv(gym.Env):
+class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     """
     ## Description
 
@@ -114,6 +108,7 @@ class GearDiagnosisEnv(gym.Env):
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
+    episode_steps = 1
 
     def __init__(self, observation: str | list[str] = "swvd", classes: str = "binary", costs=None,
                  sampler: ScenarioSampler | dict | None = None, dataset: str | None = None, split: str = "train",

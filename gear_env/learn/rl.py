@@ -7,35 +7,65 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
-__all__ = ["evaluate_agent", "make_agent"]
+__all__ = ["ALGOS", "LearningCurve", "evaluate_agent", "make_agent"]
 
 
-def make_agent(env: gym.Env, algo: str = "ppo", seed: int = 0, tensorboard_log: str | None = None):
-    """A PPO (default) or DQN agent with the policy the observation space calls for."""
+ALGOS = ("ppo", "dqn", "recurrent_ppo")
+
+
+def make_agent(env: gym.Env, algo: str = "ppo", seed: int = 0, tensorboard_log: str | None = None, **kwargs):
+    """A PPO (default), DQN or recurrent PPO (sb3-contrib's ``RecurrentPPO``, an LSTM policy: memory of
+    every window seen) agent with the policy the observation space calls for; ``kwargs`` go to the algorithm."""
     from stable_baselines3 import DQN, PPO
 
-    if algo not in ("ppo", "dqn"):
-        raise ValueError(f"algo = {algo!r} must be 'ppo' or 'dqn'")
+    if algo not in ALGOS:
+        raise ValueError(f"algo = {algo!r} must be one of {list(ALGOS)}")
     space = env.observation_space
-    policy = ("MultiInputPolicy" if isinstance(space, gym.spaces.Dict)
-              else "CnnPolicy" if len(space.shape) == 3 else "MlpPolicy")
+    kind = "MultiInput" if isinstance(space, gym.spaces.Dict) else "Cnn" if len(space.shape) == 3 else "Mlp"
+    if algo == "recurrent_ppo":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO(f"{kind}LstmPolicy", env, seed=seed, tensorboard_log=tensorboard_log,
+                            **({"n_steps": 256, "batch_size": 64} | kwargs))
     if algo == "ppo":
-        return PPO(policy, env, n_steps=256, batch_size=64, seed=seed, tensorboard_log=tensorboard_log)
-    return DQN(policy, env, learning_starts=256, buffer_size=20_000, seed=seed, tensorboard_log=tensorboard_log)
+        return PPO(f"{kind}Policy", env, seed=seed, tensorboard_log=tensorboard_log,
+                   **({"n_steps": 256, "batch_size": 64} | kwargs))
+    return DQN(f"{kind}Policy", env, seed=seed, tensorboard_log=tensorboard_log,
+               **({"learning_starts": 256, "buffer_size": 20_000} | kwargs))
+
+
+class LearningCurve(BaseCallback):
+    """An SB3 callback's record of training: after every rollout, the timesteps so far and the mean reward
+    of the last (up to 100) finished episodes (SB3's Monitor buffer)."""
+
+    def __init__(self):
+        super().__init__()
+        self.points: list[tuple[int, float]] = []
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        episodes = self.model.ep_info_buffer
+        if episodes:
+            self.points.append((int(self.num_timesteps), float(np.mean([e["r"] for e in episodes]))))
 
 
 def evaluate_agent(model, env: gym.Env, episodes: int, seed: int) -> dict[str, Any]:
     """Accuracy and balanced accuracy of the final decisions, mean reward and mean windows used.
 
-    An episode truncated without a decision counts as wrong.
+    An episode ended without a decision counts as wrong. A recurrent policy gets its state back each
+    step and a fresh one at each episode's start (other policies ignore both).
     """
     truths, declared, rewards, windows = [], [], [], []
     obs, info = env.reset(seed=seed)
     for _ in range(episodes):
-        total, done = 0.0, False
+        total, done, state, start = 0.0, False, None, np.ones(1, dtype=bool)
         while not done:
-            action, _ = model.predict(obs, deterministic=True)
+            action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
+            start = np.zeros(1, dtype=bool)
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             done = terminated or truncated

@@ -1,0 +1,265 @@
+"""The active-diagnosis benchmark: does an agent that chooses when to stop looking need fewer windows?
+
+Builds (or reuses) two datasets of the realistic task: single 0.25 s windows (``active-windows``), on
+which a fixed per-window classifier is trained (the condition indicators, the package's own
+``train_classifier``), and 2 s episodes of 8 such windows (``active-episodes``: train, validation, and
+a test split of load families and frequencies neither saw). Every window of every episode is scored
+once by the classifier: its log-odds of a fault, the ``"posterior"`` observation of
+``GearActiveDiagnosis-v0`` replayed from the episodes.
+
+Compared on the same episodes, by balanced accuracy against the mean number of windows used:
+
+- **fixed-k classifiers**, k = 1 .. 8: faulty where the mean log-odds of the first k windows exceeds a
+  threshold, chosen per k on the validation split for the best balanced accuracy;
+- **Wald's sequential test** (``sequential_test``), a hand-made adaptive rule for reference: stop once the
+  summed log-odds (less the k = 1 threshold) leave +-bound, at a few bounds;
+- **the agent**: sb3-contrib's ``RecurrentPPO`` (an LSTM policy) trained on the train split, at several
+  window costs, over seeds; symmetric decision costs (1 for any wrong answer, 0 for a right one), so that
+  with fault probability 0.5 its expected reward is minus the error rate minus the windows' cost. Its
+  learning curve is the mean episode reward over training.
+
+Writes ``results.json``, ``results.md``, ``accuracy_vs_windows.png`` and ``learning_curves.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gear_env.data import build_dataset, load_recipe
+from gear_env.data.recipe import RECIPES
+from gear_env.progress import progress_bar
+
+__all__ = ["PRESETS", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "quick": {"windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml",
+              "classifier_feature": "indicators", "classifier_epochs": 30, "max_windows": 8,
+              "window_costs": (0.0, 0.005, 0.02), "seeds": (0, 1, 2), "timesteps": 40_960,
+              "eval_repeats": 2, "sequential_bounds": (0.5, 1.0, 2.0, 4.0),
+              "agent_kwargs": {"n_steps": 2048, "batch_size": 256, "n_epochs": 4, "ent_coef": 0.05, "gamma": 1.0,
+                               "policy_kwargs": {"lstm_hidden_size": 32, "net_arch": [32]}}},
+}
+SYMMETRIC = [[0.0, 1.0], [1.0, 0.0]]
+"""Decision costs of the benchmark: any wrong answer costs 1 (with balanced classes: reward = accuracy - 1)."""
+
+
+def balanced_accuracy(declared: np.ndarray, truth: np.ndarray) -> float:
+    """The mean of the healthy and the faulty recall."""
+    return float(np.mean([np.mean(declared[truth == c] == c) for c in (0, 1)]))
+
+
+def tune_threshold(scores: np.ndarray, truth: np.ndarray) -> float:
+    """The threshold t (faulty where score > t) with the best balanced accuracy on (scores, truth); of equal
+    ones, the nearest to 0 (the classifier's own p = 0.5)."""
+    s = np.unique(scores)
+    candidates = np.concatenate([[0.0], [s[0] - 1.0], (s[:-1] + s[1:]) / 2, [s[-1] + 1.0]])
+    acc = np.array([balanced_accuracy((scores > t).astype(int), truth) for t in candidates])
+    best = np.flatnonzero(acc >= acc.max() - 1e-12)
+    return float(candidates[best[np.argmin(np.abs(candidates[best]))]])
+
+
+def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float) -> dict[str, float]:
+    """Balanced accuracy of deciding on the mean log-odds of the first ``k`` windows, (episodes, windows)."""
+    declared = (log_odds[:, :k].mean(axis=1) > threshold).astype(int)
+    return {"k": k, "threshold": threshold, "balanced_accuracy": balanced_accuracy(declared, truth),
+            "false_alarm_rate": float(np.mean(declared[truth == 0] == 1))}
+
+
+def sequential_test(log_odds: np.ndarray, truth: np.ndarray, threshold: float, bound: float) -> dict[str, float]:
+    """Wald's sequential test on the windows' log-odds, (episodes, windows): stop at the first window k where
+    |sum over the first k of (log-odds - threshold)| > bound (or at the last), faulty where the sum is > 0."""
+    sums = np.cumsum(log_odds - threshold, axis=1)
+    out = np.abs(sums) > bound
+    out[:, -1] = True
+    stop = np.argmax(out, axis=1)
+    declared = (sums[np.arange(len(sums)), stop] > 0).astype(int)
+    return {"bound": bound, "threshold": threshold, "mean_windows": float(np.mean(stop + 1)),
+            "balanced_accuracy": balanced_accuracy(declared, truth)}
+
+
+def _build(recipe: Path, out: Path, workers: int | None) -> None:
+    with progress_bar(recipe.stem) as progress:
+        build_dataset(recipe, out, workers=workers, progress=progress)
+
+
+def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dict[str, str | Path] | None = None,
+                         workers: int | None = None, settings: dict | None = None, log=print) -> dict[str, Any]:
+    """Run a preset and write the results; ``recipes`` (``"windows"``, ``"episodes"``) and ``settings`` (keys
+    of ``PRESETS``) replace parts of it."""
+    import gymnasium as gym
+
+    from gear_env.learn import save_model, train_classifier
+
+    if preset not in PRESETS:
+        raise ValueError(f"preset = {preset!r} must be one of {list(PRESETS)}")
+    unknown = set(settings or {}) - set(PRESETS[preset])
+    if unknown:
+        raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
+    cfg = PRESETS[preset] | (settings or {})
+    paths = {"windows": RECIPES / cfg["windows_recipe"], "episodes": RECIPES / cfg["episodes_recipe"]}
+    paths |= {k: Path(v) for k, v in (recipes or {}).items()}
+    splits = set(load_recipe(paths["episodes"]).splits)
+    if not {"train", "validation", "test"} <= splits:
+        raise ValueError(f"the episodes recipe {paths['episodes']} needs splits train, validation and test; it has "
+                         f"{sorted(splits)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    w = cfg["max_windows"]
+    t0 = time.perf_counter()
+    log(f"[1/4] datasets: {paths['windows'].name}, {paths['episodes'].name} into {out}")
+    _build(paths["windows"], out / "windows", workers)
+    _build(paths["episodes"], out / "episodes", workers)
+    build_s = time.perf_counter() - t0
+    log(f"[2/4] per-window classifier: {cfg['classifier_feature']}, {cfg['classifier_epochs']} epochs "
+        f"(datasets {build_s:.0f} s)")
+    t1 = time.perf_counter()
+    model, record = train_classifier(out / "windows", cfg["classifier_feature"], epochs=cfg["classifier_epochs"])
+    save_model(model, out / "classifier", record)
+    envs = {}
+    with progress_bar("episodes scored", unit="split") as progress:
+        for i, split in enumerate(("train", "validation", "test")):
+            envs[split] = gym.make("gear_env:GearActiveDiagnosis-v0", observation="posterior",
+                                   classifier=str(out / "classifier"), dataset=str(out / "episodes"), split=split,
+                                   max_windows=w, costs=SYMMETRIC)
+            progress(i + 1, 3)
+    evidence = {split: (np.stack([looks[:, 0, 0] for looks in env.replay.looks]),
+                        np.array([info["true_class"] for info in env.replay.infos]))
+                for split, env in envs.items()}
+    classifier_s = time.perf_counter() - t1
+    thresholds = [tune_threshold(evidence["validation"][0][:, :k].mean(axis=1), evidence["validation"][1])
+                  for k in range(1, w + 1)]
+    fixed = {split: [fixed_k(*evidence[split], k, thresholds[k - 1]) for k in range(1, w + 1)]
+             for split in ("validation", "test")}
+    sequential = {split: [sequential_test(*evidence[split], thresholds[0], b) for b in cfg["sequential_bounds"]]
+                  for split in ("validation", "test")}
+    log(f"[3/4] fixed-k (classifier and scoring {classifier_s:.0f} s): test balanced accuracy " +
+        ", ".join(f"k={r['k']} {r['balanced_accuracy']:.3f}" for r in fixed["test"]))
+    log(f"[4/4] agents: RecurrentPPO x {len(cfg['window_costs'])} window costs x {len(cfg['seeds'])} seeds, "
+        f"{cfg['timesteps']} steps each")
+    t2 = time.perf_counter()
+    agents = _agents(envs, cfg, log)
+    agents_s = time.perf_counter() - t2
+    result = {"preset": preset, "recipes": {k: str(v) for k, v in paths.items()}, "max_windows": w,
+              "classifier": {"feature": cfg["classifier_feature"], "epochs": cfg["classifier_epochs"],
+                             "folder": "classifier"},
+              "episodes": {split: int(len(e[1])) for split, e in evidence.items()},
+              "build_s": build_s, "classifier_s": classifier_s, "agents_s": agents_s,
+              "fixed_k": fixed, "sequential_test": sequential, "agents": agents,
+              "summary": summarize(fixed, agents, cfg["window_costs"])}
+    (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
+    (out / "results.md").write_text(markdown(result))
+    _figures(result, out)
+    return result
+
+
+def _agents(envs: dict, cfg: dict, log) -> list[dict[str, Any]]:
+    """RecurrentPPO per window cost and seed on the train split's episodes, scored on validation and test."""
+    import torch
+
+    from gear_env.learn.rl import LearningCurve, evaluate_agent, make_agent
+
+    runs, agents = len(cfg["window_costs"]) * len(cfg["seeds"]), []
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # a 32-unit LSTM: more threads cost more than they give (2.4x faster on 2 cores)
+    try:
+        with progress_bar("agents", unit="agent") as progress:
+            for i, cost in enumerate(cfg["window_costs"]):
+                for j, seed in enumerate(cfg["seeds"]):
+                    for env in envs.values():
+                        env.window_cost = cost
+                    agent = make_agent(envs["train"], "recurrent_ppo", seed, **cfg["agent_kwargs"])
+                    curve = LearningCurve()
+                    agent.learn(total_timesteps=cfg["timesteps"], callback=curve)
+                    scores = {split: evaluate_agent(agent, envs[split], cfg["eval_repeats"] * len(envs[split].replay),
+                                                    seed + 1) for split in ("validation", "test")}
+                    agents.append({"window_cost": cost, "seed": seed, "learning_curve": curve.points, **scores})
+                    progress(i * len(cfg["seeds"]) + j + 1, runs)
+                    log(f"window cost {cost:g} seed {seed}: test balanced accuracy "
+                        f"{scores['test']['balanced_accuracy']:.3f} with {scores['test']['mean_windows']:.2f} windows")
+    finally:
+        torch.set_num_threads(threads)
+    return agents
+
+
+def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs) -> dict[str, Any]:
+    """Per window cost, the agents' mean (and per-seed) balanced accuracy and windows; the best fixed k on
+    test; and the verdict of the goal: an agent within 0.01 of the best fixed-k accuracy with at most
+    half of its windows."""
+    from gear_env.benchmark import _summary
+
+    best = max(fixed["test"], key=lambda r: r["balanced_accuracy"])
+    per_cost = {}
+    for cost in costs:
+        runs = [a for a in agents if a["window_cost"] == cost]
+        per_cost[f"{cost:g}"] = {
+            split: {"balanced_accuracy": _summary([r[split]["balanced_accuracy"] for r in runs]),
+                    "mean_windows": _summary([r[split]["mean_windows"] for r in runs])}
+            for split in ("validation", "test")}
+    meets = [c for c, row in per_cost.items()
+             if row["test"]["balanced_accuracy"]["mean"] >= best["balanced_accuracy"] - 0.01
+             and row["test"]["mean_windows"]["mean"] <= best["k"] / 2]
+    return {"best_fixed_k_test": best, "agents": per_cost, "goal_met_at_window_costs": meets}
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The comparison as a Markdown table: fixed k, then the agent per window cost (mean +- 95 % over seeds)."""
+    from gear_env.benchmark import _cell
+
+    lines = ["| decision rule | windows used (test) | balanced accuracy, in distribution | balanced accuracy, "
+             "unseen loads |", "|---|---|---|---|"]
+    for val, test in zip(result["fixed_k"]["validation"], result["fixed_k"]["test"], strict=True):
+        lines.append(f"| fixed k = {test['k']} (mean log-odds > {test['threshold']:.2f}) | {test['k']} | "
+                     f"{val['balanced_accuracy']:.3f} | {test['balanced_accuracy']:.3f} |")
+    for val, test in zip(result["sequential_test"]["validation"], result["sequential_test"]["test"], strict=True):
+        lines.append(f"| sequential test, bound {test['bound']:g} | {test['mean_windows']:.2f} | "
+                     f"{val['balanced_accuracy']:.3f} | {test['balanced_accuracy']:.3f} |")
+    for cost, row in result["summary"]["agents"].items():
+        lines.append(f"| RecurrentPPO, window cost {cost} | {_cell(row['test']['mean_windows'])} | "
+                     f"{_cell(row['validation']['balanced_accuracy'])} | {_cell(row['test']['balanced_accuracy'])} |")
+    s = result["summary"]
+    best = s["best_fixed_k_test"]
+    lines += ["", f"Best fixed k on unseen loads: k = {best['k']}, {best['balanced_accuracy']:.3f}. Goal (within 0.01 "
+              f"of it with at most {best['k'] / 2:g} windows) met at window costs: "
+              f"{', '.join(s['goal_met_at_window_costs']) or 'none'}."]
+    return "\n".join(lines) + "\n"
+
+
+def _figures(result: dict[str, Any], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, split, title in ((axes[0], "validation", "in distribution"), (axes[1], "test", "unseen loads")):
+        rows = result["fixed_k"][split]
+        ax.plot([r["k"] for r in rows], [r["balanced_accuracy"] for r in rows], "o-", color="k", label="fixed k")
+        seq = result["sequential_test"][split]
+        ax.plot([r["mean_windows"] for r in seq], [r["balanced_accuracy"] for r in seq], "s--", color="grey",
+                label="sequential test (bounds tuned by hand)")
+        for i, (cost, row) in enumerate(result["summary"]["agents"].items()):
+            xs, ys = row[split]["mean_windows"]["per_seed"], row[split]["balanced_accuracy"]["per_seed"]
+            ax.scatter(xs, ys, color=f"C{i}", label=f"RecurrentPPO, window cost {cost}")
+        ax.axhline(0.5, color="grey", lw=0.5)
+        ax.set(xlabel="mean windows used", title=title)
+    axes[0].set_ylabel("balanced accuracy")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "accuracy_vs_windows.png", dpi=70)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    costs = list(result["summary"]["agents"])
+    for a in result["agents"]:
+        if a["learning_curve"]:
+            steps, reward = zip(*a["learning_curve"], strict=True)
+            ax.plot(steps, reward, color=f"C{costs.index(format(a['window_cost'], 'g'))}", lw=0.8)
+    ax.set(xlabel="timesteps", ylabel="mean episode reward (last 100 episodes)",
+           title="RecurrentPPO learning curves (colour: window cost)")
+    fig.tight_layout()
+    fig.savefig(out / "learning_curves.png", dpi=70)
+    plt.close(fig)
