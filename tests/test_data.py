@@ -255,7 +255,8 @@ def test_info_prints_sizes_balance_families_and_completeness(quick_one_worker, c
 def test_shipped_recipes_load_by_name_and_an_unknown_name_lists_them(capsys):
     assert load_recipe("quick").text == QUICK.read_text()  # datasets/ is the shipped recipes' folder
     with pytest.raises(RecipeError, match=r"recipe = 'quik' is neither a file nor a shipped recipe; shipped: "
-                                          r"\['ood-load', 'ood-quick', 'paper', 'quick', 'rig-32-80', 'severity'\]"):
+                                          r"\['active-episodes', 'active-windows', 'ood-load', 'ood-quick', 'paper', "
+                                          r"'quick', 'rig-32-80', 'severity'\]"):
         load_recipe("quik")
     assert main(["dataset", "build", "quik", "--out", "unused"]) == 2
     assert "neither a file nor a shipped recipe" in capsys.readouterr().err
@@ -274,13 +275,14 @@ def test_the_wheel_ships_the_recipes_and_the_benchmark_finds_them_outside_the_ch
     assert {f"gear_env/recipes/{p.name}" for p in (ROOT / "datasets").glob("*.toml")} <= set(names)
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
-    code = ("import gear_env, gear_env.benchmark as b; from gear_env.data import load_recipe; "
-            "print(gear_env.__file__); print(b.RECIPES / b.PRESETS['quick']['recipe']); "
-            "print(load_recipe('quick').name)")
+    code = ("import gear_env, gear_env.benchmark as b, gear_env.active_benchmark as a; "
+            "from gear_env.data import load_recipe; print(gear_env.__file__); "
+            "print(b.RECIPES / b.PRESETS['quick']['recipe']); print(load_recipe('quick').name); "
+            "print(a.RECIPES / a.PRESETS['quick']['episodes_recipe'])")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=tmp_path,
                          env=os.environ | {"PYTHONPATH": str(site)}).stdout.split()
     assert out[0].startswith(str(site)) and out[1].startswith(str(site)) and Path(out[1]).exists()
-    assert out[2] == "quick"
+    assert out[2] == "quick" and out[3].startswith(str(site)) and Path(out[3]).exists()
 
 
 def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_one_worker, tmp_path, monkeypatch):
