@@ -18,7 +18,8 @@ Compared on the same episodes, by balanced accuracy against the mean number of w
   with fault probability 0.5 its expected reward is minus the error rate minus the windows' cost. Its
   learning curve is the mean episode reward over training.
 
-Writes ``results.json``, ``results.md``, ``accuracy_vs_windows.png`` and ``learning_curves.png``.
+Also reported: how the windows' log-odds spread within and between episodes (``evidence_spread``). Writes
+``results.json``, ``results.md``, ``accuracy_vs_windows.png`` and ``learning_curves.png``.
 """
 
 from __future__ import annotations
@@ -70,6 +71,15 @@ def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float) -
             "false_alarm_rate": float(np.mean(declared[truth == 0] == 1))}
 
 
+def evidence_spread(log_odds: np.ndarray) -> dict[str, float]:
+    """How the windows' log-odds (episodes, windows) vary: within an episode (the mean over episodes of the
+    variance over its windows, what more windows average away) and between episodes (the variance of the
+    episodes' means, what they do not)."""
+    return {"within_episode_variance": float(np.mean(log_odds.var(axis=1))),
+            "between_episode_variance": float(log_odds.mean(axis=1).var()),
+            "mean_absolute_log_odds": float(np.mean(np.abs(log_odds)))}
+
+
 def sequential_test(log_odds: np.ndarray, truth: np.ndarray, threshold: float, bound: float) -> dict[str, float]:
     """Wald's sequential test on the windows' log-odds, (episodes, windows): stop at the first window k where
     |sum over the first k of (log-odds - threshold)| > bound (or at the last), faulty where the sum is > 0."""
@@ -93,14 +103,10 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
     of ``PRESETS``) replace parts of it."""
     import gymnasium as gym
 
+    from gear_env.benchmark import preset_config
     from gear_env.learn import save_model, train_classifier
 
-    if preset not in PRESETS:
-        raise ValueError(f"preset = {preset!r} must be one of {list(PRESETS)}")
-    unknown = set(settings or {}) - set(PRESETS[preset])
-    if unknown:
-        raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
-    cfg = PRESETS[preset] | (settings or {})
+    cfg = preset_config(PRESETS, preset, settings)
     paths = {"windows": RECIPES / cfg["windows_recipe"], "episodes": RECIPES / cfg["episodes_recipe"]}
     paths |= {k: Path(v) for k, v in (recipes or {}).items()}
     splits = set(load_recipe(paths["episodes"]).splits)
@@ -131,6 +137,7 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
                         np.array([info["true_class"] for info in env.replay.infos]))
                 for split, env in envs.items()}
     classifier_s = time.perf_counter() - t1
+    spread = {split: evidence_spread(log_odds) for split, (log_odds, _) in evidence.items()}
     thresholds = [tune_threshold(evidence["validation"][0][:, :k].mean(axis=1), evidence["validation"][1])
                   for k in range(1, w + 1)]
     fixed = {split: [fixed_k(*evidence[split], k, thresholds[k - 1]) for k in range(1, w + 1)]
@@ -149,7 +156,7 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
                              "folder": "classifier"},
               "episodes": {split: int(len(e[1])) for split, e in evidence.items()},
               "build_s": build_s, "classifier_s": classifier_s, "agents_s": agents_s,
-              "fixed_k": fixed, "sequential_test": sequential, "agents": agents,
+              "evidence_spread": spread, "fixed_k": fixed, "sequential_test": sequential, "agents": agents,
               "summary": summarize(fixed, agents, cfg["window_costs"])}
     (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / "results.md").write_text(markdown(result))
@@ -223,6 +230,10 @@ def markdown(result: dict[str, Any]) -> str:
                      f"{_cell(row['validation']['balanced_accuracy'])} | {_cell(row['test']['balanced_accuracy'])} |")
     s = result["summary"]
     best = s["best_fixed_k_test"]
+    spread = result["evidence_spread"]["test"]
+    lines += ["", f"Log-odds of the windows of an unseen-load episode: variance "
+              f"{spread['within_episode_variance']:.2f} within an episode, {spread['between_episode_variance']:.2f} "
+              "between episodes' means."]
     lines += ["", f"Best fixed k on unseen loads: k = {best['k']}, {best['balanced_accuracy']:.3f}. Goal (within 0.01 "
               f"of it with at most {best['k'] / 2:g} windows) met at window costs: "
               f"{', '.join(s['goal_met_at_window_costs']) or 'none'}."]
@@ -241,7 +252,7 @@ def _figures(result: dict[str, Any], out: Path) -> None:
         ax.plot([r["k"] for r in rows], [r["balanced_accuracy"] for r in rows], "o-", color="k", label="fixed k")
         seq = result["sequential_test"][split]
         ax.plot([r["mean_windows"] for r in seq], [r["balanced_accuracy"] for r in seq], "s--", color="grey",
-                label="sequential test (bounds tuned by hand)")
+                label="sequential test, bounds " + ", ".join(f"{r['bound']:g}" for r in seq))
         for i, (cost, row) in enumerate(result["summary"]["agents"].items()):
             xs, ys = row[split]["mean_windows"]["per_seed"], row[split]["balanced_accuracy"]["per_seed"]
             ax.scatter(xs, ys, color=f"C{i}", label=f"RecurrentPPO, window cost {cost}")
@@ -258,8 +269,11 @@ def _figures(result: dict[str, Any], out: Path) -> None:
         if a["learning_curve"]:
             steps, reward = zip(*a["learning_curve"], strict=True)
             ax.plot(steps, reward, color=f"C{costs.index(format(a['window_cost'], 'g'))}", lw=0.8)
+    for i, cost in enumerate(costs):
+        ax.plot([], [], color=f"C{i}", label=f"window cost {cost}")
+    ax.legend(fontsize=8)
     ax.set(xlabel="timesteps", ylabel="mean episode reward (last 100 episodes)",
-           title="RecurrentPPO learning curves (colour: window cost)")
+           title="RecurrentPPO learning curves, one line per seed")
     fig.tight_layout()
     fig.savefig(out / "learning_curves.png", dpi=70)
     plt.close(fig)

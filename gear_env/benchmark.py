@@ -86,6 +86,16 @@ def _cell(m: dict[str, Any]) -> str:
     return f"{m['mean']:.3f}" + ("" if m["ci95"][0] is None else f" +- {m['mean'] - m['ci95'][0]:.3f}")
 
 
+def preset_config(presets: dict[str, dict], preset: str, settings: dict | None) -> dict[str, Any]:
+    """A benchmark preset's settings with ``settings`` (some of its keys) replacing their values."""
+    if preset not in presets:
+        raise ValueError(f"preset = {preset!r} must be one of {list(presets)}")
+    unknown = set(settings or {}) - set(presets[preset])
+    if unknown:
+        raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(presets[preset])}")
+    return presets[preset] | (settings or {})
+
+
 def scored_sets(splits: dict[str, int]) -> dict[str, tuple[str, ...]]:
     """The sets of ``TEST_SETS`` a dataset with these splits can score."""
     if "train" not in splits or "validation" not in splits:
@@ -96,12 +106,7 @@ def scored_sets(splits: dict[str, int]) -> dict[str, tuple[str, ...]]:
 def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path | None = None,
                   workers: int | None = None, settings: dict | None = None, log=print) -> dict[str, Any]:
     """Run a preset and write the results; ``recipe`` and ``settings`` (keys of ``PRESETS``) replace parts of it."""
-    if preset not in PRESETS:
-        raise ValueError(f"preset = {preset!r} must be one of {list(PRESETS)}")
-    unknown = set(settings or {}) - set(PRESETS[preset])
-    if unknown:
-        raise ValueError(f"settings: unknown keys {sorted(unknown)}; allowed: {sorted(PRESETS[preset])}")
-    cfg = PRESETS[preset] | (settings or {})
+    cfg = preset_config(PRESETS, preset, settings)
     recipe = Path(recipe) if recipe else RECIPES / cfg["recipe"]
     parsed = load_recipe(recipe)
     sets = scored_sets({name: 1 for name in parsed.splits})

@@ -12,7 +12,13 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import gear_env  # noqa: F401 - registers the envs
-from gear_env.active_benchmark import fixed_k, run_active_benchmark, sequential_test, tune_threshold
+from gear_env.active_benchmark import (
+    evidence_spread,
+    fixed_k,
+    run_active_benchmark,
+    sequential_test,
+    tune_threshold,
+)
 from gear_env.data import build_dataset
 from gear_env.diagnose import diagnose
 from gear_env.envs.posterior import LOG_ODDS_CLIP
@@ -184,6 +190,7 @@ def test_the_active_benchmark_runs_end_to_end_on_tiny_recipes(tiny, tmp_path):
     assert saved["summary"] == json.loads(json.dumps(result["summary"]))
     assert [r["k"] for r in saved["fixed_k"]["test"]] == [1, 2, 3, 4]
     assert saved["episodes"] == {"train": 16, "validation": 8, "test": 8}
+    assert all(v >= 0.0 for v in saved["evidence_spread"]["test"].values())
     agent = saved["agents"][0]
     assert agent["learning_curve"] and 1.0 <= agent["test"]["mean_windows"] <= 4.0
     assert "| fixed k = 4" in (tmp_path / "results.md").read_text()
@@ -206,6 +213,11 @@ def test_the_agent_script_trains_a_recurrent_agent_on_the_posterior(tiny, tmp_pa
     assert (tmp_path / "rppo" / "model.zip").is_file()
     with pytest.raises(ValueError, match=r"--classifier applies to GearActiveDiagnosis-v0"):
         main(["--classifier", str(tiny / "classifier"), "--out", str(tmp_path / "x")])
+
+
+def test_the_evidence_spread_splits_within_from_between_episodes():
+    spread = evidence_spread(np.array([[1.0, 3.0], [-1.0, -3.0]]))  # episode means +-2, each +-1 around it
+    assert spread == {"within_episode_variance": 1.0, "between_episode_variance": 4.0, "mean_absolute_log_odds": 2.0}
 
 
 def test_the_sequential_test_stops_once_the_evidence_leaves_its_bounds():

@@ -120,7 +120,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         if posterior and classes != "binary":
             raise ValueError(f"classes = {classes!r}: the posterior observation is a healthy/faulty log-odds; "
                              "use classes='binary'")
-        self.diagnosis = Diagnosis(None, classes, costs, _sampler_defaults(sampler, classifier, dataset))
+        self.diagnosis = Diagnosis(None, classes, costs, _sampler_defaults(sampler, classifier, dataset, split))
         d = self.diagnosis
         self.channels = d.sampler.channels
         fs, teeth = d.sampler.sample_rate_Hz, d.sampler.transmission.gearbox
@@ -233,7 +233,8 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         return image
 
 
-def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, dataset) -> ScenarioSampler | dict | None:
+def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, dataset, split: str,
+                      ) -> ScenarioSampler | dict | None:
     """The sampler, its unset window length and rate taken from the classifier, its unset rate and channels
     from the replayed dataset."""
     if isinstance(sampler, ScenarioSampler) or (classifier is None and dataset is None):
@@ -244,7 +245,7 @@ def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, datase
     if dataset is not None:
         from gear_env.data.read import DatasetSplit
 
-        manifest = DatasetSplit(dataset, "train").store.manifest
+        manifest = DatasetSplit(dataset, split).store.manifest
         given = {"sample_rate_Hz": manifest["sample_rate_Hz"], "channels": manifest["channels"]} | given
     if classifier is not None:
         from gear_env.learn import load_model
