@@ -109,6 +109,16 @@ def test_the_running_mean_is_the_evidence_so_far_and_the_budget_is_the_envs(tiny
     assert terminated and not truncated and reward == pytest.approx(-1.1)
 
 
+def test_replay_takes_the_datasets_own_sampler_and_splits_its_episodes(tiny):
+    """Without sampler= or a classifier, a replayed episode of 0.6 s is 4 windows of 0.15 s of the dataset's
+    own rig and solver (the easy task's Newmark, not the default exact solver)."""
+    env = gym.make(ID, observation="spectrum", dataset=str(tiny / "episodes"), max_windows=4)
+    sampler = env.diagnosis.sampler
+    assert env.diagnosis.window_s == pytest.approx(0.15) and sampler.solver.method == "newmark"
+    assert env.observation_space.contains(env.reset(seed=0)[0])
+    assert gym.make(ID, observation="spectrum", dataset=str(tiny / "episodes"), max_windows=2).diagnosis.window_s == 0.3
+
+
 def test_same_seed_same_episodes_in_replay(tiny):
     a, b = (_posterior(tiny, dataset=str(tiny / "episodes")) for _ in range(2))
     for seed in (0, 1, 7):

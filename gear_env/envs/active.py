@@ -91,6 +91,8 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     - `window_cost`: cost of each window after the first (default 0.05).
     - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset that stores
       signals at least `max_windows x window_s` long; every window is observed once, at construction.
+      Unset sampler fields come from the split's own sampler (its rig, rate and channels), the window
+      length from the classifier, else the stored duration / `max_windows`.
 
     ## Version History
 
@@ -120,7 +122,8 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         if posterior and classes != "binary":
             raise ValueError(f"classes = {classes!r}: the posterior observation is a healthy/faulty log-odds; "
                              "use classes='binary'")
-        self.diagnosis = Diagnosis(None, classes, costs, _sampler_defaults(sampler, classifier, dataset, split))
+        self.diagnosis = Diagnosis(None, classes, costs, _sampler_defaults(sampler, classifier, dataset, split,
+                                                                                 max_windows))
         d = self.diagnosis
         self.channels = d.sampler.channels
         fs, teeth = d.sampler.sample_rate_Hz, d.sampler.transmission.gearbox
@@ -233,26 +236,30 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         return image
 
 
-def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, dataset, split: str,
+def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, dataset, split: str, max_windows: int,
                       ) -> ScenarioSampler | dict | None:
-    """The sampler, its unset window length and rate taken from the classifier, its unset rate and channels
-    from the replayed dataset."""
+    """The sampler with its unset fields filled: the window length and rate from the classifier; in replay mode
+    everything else from the replayed split's own sampler (its rig, rate and channels), and without a classifier
+    windows of its episodes' duration / max_windows."""
     if isinstance(sampler, ScenarioSampler) or (classifier is None and dataset is None):
         return sampler
     if sampler is not None and not isinstance(sampler, dict):
         raise ValueError(f"sampler = {sampler!r} must be a ScenarioSampler or a dict of its fields")
     given = dict(sampler or {})
-    if dataset is not None:
-        from gear_env.data.read import DatasetSplit
-
-        manifest = DatasetSplit(dataset, split).store.manifest
-        given = {"sample_rate_Hz": manifest["sample_rate_Hz"], "channels": manifest["channels"]} | given
     if classifier is not None:
         from gear_env.learn import load_model
 
         signal = load_model(classifier)[1]["signal"]
         given = {"duration_s": signal["window_samples"] / signal["sample_rate_Hz"],
                  "sample_rate_Hz": signal["sample_rate_Hz"]} | given
+    if dataset is not None:
+        from gear_env.data.read import DatasetSplit
+        from gear_env.data.recipe import parse_recipe
+        from gear_env.serialize import to_dict
+
+        manifest = DatasetSplit(dataset, split).store.manifest
+        stored = parse_recipe(manifest["recipe_text"], f"{dataset}'s recipe").splits[split].sampler
+        given = to_dict(stored) | {"duration_s": stored.duration_s / max_windows} | given
     return given
 
 
