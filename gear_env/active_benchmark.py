@@ -172,7 +172,7 @@ def _agents(envs: dict, cfg: dict, log) -> list[dict[str, Any]]:
 
     runs, agents = len(cfg["window_costs"]) * len(cfg["seeds"]), []
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # a 32-unit LSTM: more threads cost more than they give (2.4x faster on 2 cores)
+    torch.set_num_threads(1)  # a 32-unit LSTM gains nothing from threads: two runs side by side went 2.4x faster
     try:
         with progress_bar("agents", unit="agent") as progress:
             for i, cost in enumerate(cfg["window_costs"]):
