@@ -1,4 +1,5 @@
-"""The easy task the learning tests share: severe pinion breakage or healthy, constant load, clean gear stage."""
+"""The easy task the learning tests share: severe pinion breakage or healthy, constant load, clean gear stage;
+and the spectrum and order features their recipes store."""
 
 EASY_SAMPLER = """[sampler]
 duration_s = 0.15
@@ -14,4 +15,15 @@ max_frequency_error = 3e-4
 warmup_s = 0.05
 [sampler.realism]
 nuisances = []  # the clean task: an easy split, one gear stage (Newmark's step then fits the whole batch)
+"""
+SPECTRUM_FEATURE = """[features.spectrum]
+kind = "spectrum"
+segment_length = 1024
+band_Hz = [0.0, 8000.0]
+"""
+ORDER_FEATURE = """[features.order]
+kind = "order"
+samples_per_rev = 128
+revolutions = 2
+max_order = 60.0
 """

@@ -5,7 +5,7 @@ import runpy
 from pathlib import Path
 
 import pytest
-from easy_task import EASY_SAMPLER
+from easy_task import EASY_SAMPLER, ORDER_FEATURE, SPECTRUM_FEATURE
 
 from gear_env.data import build_dataset
 
@@ -18,21 +18,12 @@ chunk_size = 16
 size = 96
 [splits.test]
 size = 48
-[features.spectrum]
-kind = "spectrum"
-segment_length = 1024
-band_Hz = [0.0, 8000.0]
-[features.stft]
+""" + SPECTRUM_FEATURE + """[features.stft]
 kind = "stft"
 window_length = 256
 hop = 64
 band_Hz = [0.0, 8000.0]
-[features.order]
-kind = "order"
-samples_per_rev = 128
-revolutions = 2
-max_order = 60.0
-"""
+""" + ORDER_FEATURE
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from easy_task import EASY_SAMPLER
+from easy_task import EASY_SAMPLER, ORDER_FEATURE, SPECTRUM_FEATURE
 from scipy.io import wavfile
 from scipy.signal import resample_poly
 
@@ -25,16 +25,7 @@ seed = 5
 chunk_size = 16
 """ + EASY_SAMPLER + """[splits.train]
 size = 32
-[features.spectrum]
-kind = "spectrum"
-segment_length = 1024
-band_Hz = [0.0, 8000.0]
-[features.order]
-kind = "order"
-samples_per_rev = 128
-revolutions = 2
-max_order = 60.0
-[features.indicators]
+""" + SPECTRUM_FEATURE + ORDER_FEATURE + """[features.indicators]
 kind = "indicators"
 samples_per_rev = 128
 mesh_order = 20
