@@ -9,7 +9,7 @@ import json
 from dataclasses import dataclass
 
 from gear_env.learn import classification_metrics, load_model, load_split
-from gear_env.learn.args import parse_args
+from gear_env.learn.args import parse_args, run_script
 from gear_env.learn.train import predict
 
 
@@ -37,4 +37,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

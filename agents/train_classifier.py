@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gear_env.learn import save_model, train_classifier
-from gear_env.learn.args import parse_args
+from gear_env.learn.args import parse_args, run_script
 
 
 @dataclass
@@ -68,4 +68,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

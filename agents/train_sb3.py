@@ -21,7 +21,7 @@ from pathlib import Path
 import gymnasium as gym
 
 import gear_env  # noqa: F401 - registers the envs
-from gear_env.learn.args import parse_args
+from gear_env.learn.args import parse_args, run_script
 from gear_env.learn.rl import evaluate_agent, make_agent
 
 
@@ -84,4 +84,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -223,6 +223,14 @@ def test_the_agent_script_trains_a_recurrent_agent_on_the_posterior(tiny, tmp_pa
     assert (tmp_path / "rppo" / "model.zip").is_file()
     with pytest.raises(ValueError, match=r"--classifier applies to GearActiveDiagnosis-v0"):
         main(["--classifier", str(tiny / "classifier"), "--out", str(tmp_path / "x")])
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, str(script), "--classifier", str(tiny / "classifier"), "--out",
+                           str(tmp_path / "x")], capture_output=True, text=True)
+    assert done.returncode == 2 and done.stderr.strip().splitlines() == [
+        "train_sb3.py: error: --classifier applies to GearActiveDiagnosis-v0 (observation posterior), not "
+        "GearDiagnosis-v0"]  # one line, no traceback
 
 
 def test_the_evidence_spread_splits_within_from_between_episodes():

@@ -6,10 +6,12 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["parse_args"]
+__all__ = ["parse_args", "run_script"]
 
 
 def parse_args(cls: type, argv: list[str] | None, description: str) -> Any:
@@ -31,6 +33,16 @@ def parse_args(cls: type, argv: list[str] | None, description: str) -> Any:
             parser.add_argument(flag, type={"int": int, "float": float}.get(str(f.type), str), default=f.default,
                                 help=f"{doc} (default: {shown})" if doc else f"(default: {shown})")
     return cls(**vars(parser.parse_args(argv)))
+
+
+def run_script(main: Callable[[], Any]) -> None:
+    """Run an agent script's ``main`` from the command line: a refused setting (``ValueError``) prints one
+    line naming it and exits with status 2, as argparse does for a malformed flag, instead of a traceback."""
+    try:
+        main()
+    except ValueError as err:
+        print(f"{Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
+        sys.exit(2)
 
 
 def _field_docs(cls: type, source: Path) -> dict[str, str]:
