@@ -20,10 +20,12 @@ from gear_env.active_benchmark import (
     tune_threshold,
 )
 from gear_env.data import build_dataset
+from gear_env.data.recipe import parse_recipe
 from gear_env.diagnose import diagnose
 from gear_env.envs.posterior import LOG_ODDS_CLIP
 from gear_env.learn import save_model, train_classifier
 from gear_env.learn.rl import evaluate_agent, make_agent
+from gear_env.serialize import to_dict
 
 ID = "gear_env:GearActiveDiagnosis-v0"
 WINDOWS = """name = "tiny-windows"
@@ -61,7 +63,10 @@ def tiny(tmp_path_factory):
 
 
 def _posterior(tiny, **kwargs):
-    return gym.make(ID, **({"observation": "posterior", "classifier": str(tiny / "classifier")} | FOUR | kwargs))
+    """The posterior env; simulated, on the classifier's easy task (a window it can read at every speed)."""
+    easy = {} if "dataset" in kwargs else {"sampler": to_dict(parse_recipe(WINDOWS).splits["train"].sampler)}
+    return gym.make(ID, **({"observation": "posterior", "classifier": str(tiny / "classifier")} | FOUR | easy
+                           | kwargs))
 
 
 @pytest.mark.parametrize("mode", ["simulated", "replay"])
@@ -144,6 +149,11 @@ def test_a_classifier_or_dataset_that_does_not_fit_is_refused(tiny):
     with pytest.raises(ValueError, match=r"trained on windows of 3000 samples at 20000.0 Hz; the env records 5000 "
                                          r"at 20000.0 Hz: give the sampler duration_s = 0.15"):
         _posterior(tiny, sampler={"duration_s": 0.25})
+    # The default task's heaviest load slows the pinion to 1167 rpm; 3 pulses in 0.15 s need 1201 rpm.
+    with pytest.raises(ValueError, match=r"'indicators' feature reads 2 revolutions, which a window of 0.15 s "
+                                         r"starting anywhere holds only above 1201 rpm; the sampler's gearbox slows "
+                                         r"to 1167 rpm"):
+        _posterior(tiny, sampler={})
     with pytest.raises(ValueError, match=r"classes = 'fault_type': the posterior observation is a healthy/faulty"):
         _posterior(tiny, classes="fault_type")
     with pytest.raises(ValueError, match=r"stores 0.6 s at 20000.0 Hz on channels \['y1'\]; the env needs 5 windows "

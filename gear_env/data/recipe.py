@@ -246,12 +246,20 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
                   text=text, sha256=hashlib.sha256(text.encode()).hexdigest())
 
 
-def _fewest_revolutions(sampler: ScenarioSampler) -> tuple[int, float]:
-    """(whole pinion revolutions, speed [rpm]) of the slowest window the sampler can draw: the motor's running
-    speed under its largest torque, from the pulse at t = 0 to the last sample."""
+def slowest_speed_rpm(sampler: ScenarioSampler) -> float:
+    """The slowest pinion speed [rpm] the sampler's scenarios run at: the motor's running speed under the
+    sampler's largest torque (its fixed loads' largest peak where it draws from those)."""
     tr = sampler.transmission
-    torque = motor_torque_from_load(sampler.max_peak_Nm * sampler.torque_unit_Nm, tr.gearbox, sampler.load_side)
-    speed = float(running_speed(tr.motor, torque))
+    peak = (max(load.peak_Nm for load in sampler.fixed_loads) if sampler.fixed_loads
+            else sampler.max_peak_Nm * sampler.torque_unit_Nm)
+    torque = motor_torque_from_load(peak, tr.gearbox, sampler.load_side)
+    return float(running_speed(tr.motor, torque))
+
+
+def _fewest_revolutions(sampler: ScenarioSampler) -> tuple[int, float]:
+    """(whole pinion revolutions, speed [rpm]) of the slowest window the sampler can draw, from the pulse at
+    t = 0 to the last sample."""
+    speed = slowest_speed_rpm(sampler)
     last_s = (round(sampler.duration_s * sampler.sample_rate_Hz) - 1) / sampler.sample_rate_Hz
     return int(np.floor(last_s * speed / 60.0)), speed
 

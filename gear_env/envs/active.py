@@ -127,7 +127,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         d = self.diagnosis
         self.channels = d.sampler.channels
         fs, teeth = d.sampler.sample_rate_Hz, d.sampler.transmission.gearbox
-        self.posterior = Posterior(classifier, fs, d.n, (teeth.pinion_teeth, teeth.wheel_teeth)) if posterior else None
+        self.posterior = Posterior(classifier, d.sampler, d.n) if posterior else None
         self.observer = None if posterior else Observer(observation, fs, d.n, 1, mesh_order=teeth.pinion_teeth)
         one = (self.posterior or self.observer).space
         self.max_windows, self.window_cost, self.render_mode = max_windows, window_cost, render_mode

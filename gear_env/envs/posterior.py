@@ -24,13 +24,16 @@ class Posterior:
 
     Args:
         model_dir: the classifier's folder (``model.pt`` and ``config.json``); a healthy/faulty model.
-        fs_Hz, n: the env's sampling rate and window length in samples: those the model was trained on.
-        teeth: (pinion, wheel) teeth of the env's gearbox.
+        sampler: the env's ``ScenarioSampler`` (its rate, gearbox and largest load).
+        n: the env's window length in samples: the model's.
     """
 
-    def __init__(self, model_dir: str | Path, fs_Hz: float, n: int, teeth: tuple[int, int]):
+    def __init__(self, model_dir: str | Path, sampler, n: int):
+        from gear_env.data.recipe import slowest_speed_rpm
         from gear_env.diagnose import plan
         from gear_env.learn import load_model
+
+        fs_Hz, gearbox = sampler.sample_rate_Hz, sampler.transmission.gearbox
 
         self.model, record = load_model(model_dir)
         classes = list(record["config"]["classes"])
@@ -43,7 +46,19 @@ class Posterior:
                              f"samples at {sig['sample_rate_Hz']} Hz; the env records {n} at {fs_Hz} Hz: give the "
                              f"sampler duration_s = {sig['window_samples'] / sig['sample_rate_Hz']!r} and "
                              f"sample_rate_Hz = {sig['sample_rate_Hz']!r}")
-        self.plan = plan(record, fs_Hz, teeth)
+        self.plan = plan(record, fs_Hz, (gearbox.pinion_teeth, gearbox.wheel_teeth))
+        if self.plan.revolutions is not None:
+            # A window starts anywhere in a revolution: it holds the feature's revolutions (pulses bounding
+            # them) once revolutions + 1 periods fit, the rule ``window_features`` applies to each record.
+            slowest = slowest_speed_rpm(sampler)
+            fastest_needed = 60.0 * (self.plan.revolutions + 1) / ((n - 2) / fs_Hz)
+            if slowest < fastest_needed:
+                raise ValueError(
+                    f"classifier = {str(model_dir)!r}: its {self.plan.kind!r} feature reads "
+                    f"{self.plan.revolutions} revolutions, which a window of {n / fs_Hz:g} s starting anywhere "
+                    f"holds only above {fastest_needed:.0f} rpm; the sampler's gearbox slows to {slowest:.0f} rpm "
+                    "under its largest torque: give a sampler with lighter loads, or a classifier trained on "
+                    "longer windows or fewer revolutions")
         self.scale = dict(sig["feature_params"]).get("scale", "linear")
         self.n = n
         self.space = spaces.Box(-LOG_ODDS_CLIP, LOG_ODDS_CLIP, (1,), np.float32)
