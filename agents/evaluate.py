@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 from gear_env.learn import classification_metrics, load_model, load_split
 from gear_env.learn.args import parse_args, run_script
-from gear_env.learn.train import predict
 
 
 @dataclass
@@ -31,7 +30,7 @@ def main(argv: list[str] | None = None) -> dict:
     if list(x.shape[1:]) != cfg["input_shape"]:
         raise SystemExit(f"evaluate: the split's {cfg['feature']} has shape {list(x.shape[1:])}, the model was "
                          f"trained on {cfg['input_shape']}")
-    metrics = classification_metrics(predict(model, x), y, classes)
+    metrics = classification_metrics(model.predict_proba(x), y, classes)
     print(json.dumps({"model": args.model, "dataset": args.dataset, "split": args.split, **metrics}, indent=2))
     return metrics
 

@@ -27,7 +27,7 @@ class Args:
     target: str = "faulty"
     """'faulty' (healthy/faulty) or 'fault_type' (healthy + fault kinds)"""
     out: str = "results/models/swvd"
-    """where model.pt, config.json and the TensorBoard logs go"""
+    """where weights.npz, config.json and the TensorBoard logs go"""
     seed: int = 0
     """seeds the initial weights, the batch order and the label permutation"""
     epochs: int = 15

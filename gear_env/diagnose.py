@@ -116,7 +116,7 @@ import numpy as np
 
 from gear_env.data.recipe import ANGLE_KINDS, FEATURE_KINDS
 from gear_env.features import featurize
-from gear_env.learn.train import load_model, predict, prepare
+from gear_env.learn.saved import load_model, prepare
 from gear_env.records import Record, read_record
 from gear_env.serialize import from_dict
 
@@ -548,7 +548,7 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
             raise ValueError(f"channel {name!r}, window {w} (from {starts[w]:g} s): the {p.kind!r} feature is not "
                              f"finite: the record's values (up to {np.max(np.abs(data[:, c])):.3g}) overflow its "
                              "float32 arithmetic; is the record in physical units (m/s^2)?")
-        probs = predict(model, prepare(v, scale))
+        probs = model.predict_proba(prepare(v, scale))
         if not np.all(np.isfinite(probs)):
             w = int(np.argmax(~np.isfinite(probs).all(axis=1)))
             raise ValueError(f"channel {name!r}, window {w} (from {starts[w]:g} s): the model's probabilities are "

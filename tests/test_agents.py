@@ -54,16 +54,20 @@ def test_scripts_write_outputs_and_evaluation_reproduces_training_metrics(easy, 
     out = tmp_path / "cnn"
     record = run_script("train_classifier", ["--dataset", str(easy), "--feature", "stft", "--out", str(out),
                                              "--epochs", "2", "--eval-splits", "test", "--target", "fault_type"])
-    for name in ("model.pt", "config.json"):
+    for name in ("weights.npz", "config.json"):
         assert (out / name).is_file()
     assert any((out / "tensorboard").iterdir())
     capsys.readouterr()
     metrics = run_script("evaluate", ["--model", str(out), "--dataset", str(easy), "--split", "test"])
-    assert metrics == record["metrics"]["test"]
+    # The saved model runs in numpy, training's evaluation in torch: the same counts, floats to 1e-6.
+    trained = record["metrics"]["test"]
+    assert metrics.keys() == trained.keys()
+    for key, value in trained.items():
+        assert metrics[key] == (pytest.approx(value, abs=1e-6) if isinstance(value, float) else value), key
     printed = json.loads(capsys.readouterr().out)
     assert printed["balanced_accuracy"] == metrics["balanced_accuracy"] and printed["classes"][0] == "healthy"
     saved = json.loads((out / "config.json").read_text())
-    assert saved["metrics"]["test"] == metrics
+    assert saved["metrics"]["test"] == trained
 
 
 def test_bad_training_arguments_are_clear(easy, tmp_path):

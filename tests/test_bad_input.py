@@ -173,7 +173,7 @@ def _diagnose(record, model, *extra):
 def test_a_model_record_missing_keys_is_named(tmp_path, record, capsys):
     model = tmp_path / "model"
     model.mkdir()
-    (model / "model.pt").write_bytes(b"x")
+    (model / "weights.npz").write_bytes(b"x")
     (model / "config.json").write_text(json.dumps({"config": {"classes": ["healthy", "faulty"]}}))
     assert "config.json lacks config.input_shape: not a record save_model wrote" in _cli_error(
         _diagnose(record, model), capsys)
@@ -188,8 +188,15 @@ def test_truncated_weights_are_named(tmp_path, record, capsys):
         "config": {"input_shape": [1, 257], "classes": ["healthy", "faulty"]},
         "signal": {"feature_params": {"kind": "spectrum"}, "sample_rate_Hz": 20000.0, "teeth": [20, 40],
                    "window_samples": 5000}}))
-    (model / "model.pt").write_bytes(b"PK\x03\x04 truncated")
-    assert "model.pt cannot be read as this model's weights" in _cli_error(_diagnose(record, model), capsys)
+    (model / "weights.npz").write_bytes(b"PK\x03\x04 truncated")
+    assert "weights.npz cannot be read as this model's weights" in _cli_error(_diagnose(record, model), capsys)
+    np.savez(model / "weights.npz", **{"head.2.bias": np.zeros(2, np.float32)})
+    assert "weights.npz cannot be read as this model's weights: it holds {'head.2.bias': (2,)}" in _cli_error(
+        _diagnose(record, model), capsys)
+    (model / "weights.npz").unlink()
+    (model / "model.pt").write_bytes(b"PK")
+    assert "holds no saved model (weights.npz and config.json) (model.pt is the format before weights.npz: " \
+        "retrain)" in _cli_error(_diagnose(record, model), capsys)
 
 
 def test_a_missing_tachometer_file_is_named(tmp_path, record, capsys):

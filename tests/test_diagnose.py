@@ -99,6 +99,16 @@ def test_a_gzipped_csv_through_the_cli_equals_the_library(models, rec, files, ca
     assert "the 'spectrum' feature is not finite" in bad.stderr and bad.stderr.count("\n") == 1
 
 
+def test_the_cli_diagnoses_without_importing_torch(models, rec, files):
+    """torch's import alone is 1.5 s of a 4 s run: a saved model runs in numpy (``gear_env.learn.saved``)."""
+    code = ("import sys\nfrom gear_env.cli import main\n"
+            f"code = main(['diagnose', {str(files / 'record.csv.gz')!r}, '--channel', 'all', '--fs', '20000', "
+            f"'--teeth', '20,40', '--shaft-speed', {_rpm(rec)!r}, '--model', {str(models['order'])!r}])\n"
+            "print(code, 'torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.splitlines()[-1] == "0 False", out.stdout + out.stderr
+
+
 def test_bad_records_and_arguments_are_refused_clearly(models, rec, files, tmp_path, capsys):
     np.save(tmp_path / "short.npy", rec.channel("y1")[:1000])
     (tmp_path / "nan.csv").write_text("y1\n1.0\nnan\n2.0\n")

@@ -247,7 +247,7 @@ def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, datase
         raise ValueError(f"sampler = {sampler!r} must be a ScenarioSampler or a dict of its fields")
     given = dict(sampler or {})
     if classifier is not None:
-        from gear_env.learn import load_model
+        from gear_env.learn.saved import load_model
 
         signal = load_model(classifier)[1]["signal"]
         given = {"duration_s": signal["window_samples"] / signal["sample_rate_Hz"],

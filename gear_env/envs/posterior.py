@@ -23,7 +23,7 @@ class Posterior:
     """Log-odds ``log P(faulty) - log P(healthy)`` of every window of a record, per channel.
 
     Args:
-        model_dir: the classifier's folder (``model.pt`` and ``config.json``); a healthy/faulty model.
+        model_dir: the classifier's folder (``weights.npz`` and ``config.json``); a healthy/faulty model.
         sampler: the env's ``ScenarioSampler`` (its rate, gearbox and largest load).
         n: the env's window length in samples: the model's.
     """
@@ -31,7 +31,7 @@ class Posterior:
     def __init__(self, model_dir: str | Path, sampler, n: int):
         from gear_env.data.recipe import slowest_speed_rpm
         from gear_env.diagnose import plan
-        from gear_env.learn import load_model
+        from gear_env.learn.saved import load_model
 
         fs_Hz, gearbox = sampler.sample_rate_Hz, sampler.transmission.gearbox
 
@@ -67,7 +67,7 @@ class Posterior:
         """Log-odds (windows, channels, 1) float32 of the first ``windows`` windows of a record
         (channels, samples) whose tachometer pulses are ``tacho_times_s``."""
         from gear_env.diagnose import window_features
-        from gear_env.learn.train import predict, prepare
+        from gear_env.learn.saved import prepare
 
         x = np.asarray(acceleration[:, : windows * self.n], dtype=np.float64).T
         values = window_features(x, self.plan, shaft_speed=np.asarray(tacho_times_s, dtype=np.float64))[0]
@@ -75,7 +75,7 @@ class Posterior:
             raise ValueError(f"the classifier's {self.plan.kind!r} feature needs longer windows than the env's "
                              f"{self.n} samples at this speed: train it on longer windows")
         flat = values.reshape(windows * values.shape[1], 1, *values.shape[2:])
-        probs = predict(self.model, prepare(flat, self.scale))
+        probs = self.model.predict_proba(prepare(flat, self.scale))
         if not np.all(np.isfinite(probs)):
             raise ValueError("the classifier's probabilities are not finite on this record: no evidence")
         with np.errstate(divide="ignore"):  # a probability of 0 gives an infinite log-odds, clipped below

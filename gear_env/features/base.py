@@ -11,6 +11,7 @@ plots agree on what every entry means.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal, get_args
 
 import numpy as np
@@ -22,6 +23,7 @@ __all__ = [
     "Feature",
     "Scale",
     "as_signals",
+    "butter_sos",
     "check_band",
     "check_fs",
     "check_odd_length",
@@ -61,6 +63,18 @@ class Feature:
             raise ValueError(f"extent() needs a 2-D feature; this one has axes {list(self.axes)}")
         rows, cols = self.axes.values()
         return float(cols[0]), float(cols[-1]), float(rows[0]), float(rows[-1])
+
+
+def butter_sos(order: int, cutoff_Hz: float | tuple[float, float], btype: str, fs_Hz: float) -> np.ndarray:
+    """``scipy.signal.butter(order, cutoff_Hz, btype, fs=fs_Hz, output="sos")``, designed once per argument set:
+    a design (2 ms, mostly the pole pairing) costs more than filtering a window, and a record's windows reuse a
+    few (a kurtogram's bands are a fixed tree; a window's channels share one tachometer)."""
+    return _butter_sos(order, cutoff_Hz, btype, fs_Hz).copy()  # a copy: scipy's sosfilt wants a writable one
+
+
+@lru_cache(maxsize=256)
+def _butter_sos(order: int, cutoff_Hz: float | tuple[float, float], btype: str, fs_Hz: float) -> np.ndarray:
+    return signal.butter(order, cutoff_Hz, btype=btype, fs=fs_Hz, output="sos")
 
 
 def as_signals(x: np.ndarray, name: str = "x", min_length: int = 2) -> np.ndarray:

@@ -60,6 +60,7 @@ from gear_env.features.base import (
     Feature,
     Scale,
     as_signals,
+    butter_sos,
     check_fs,
     check_positive_int,
     check_scale,
@@ -147,7 +148,7 @@ def _order_track(x: np.ndarray, fs_Hz: float, tacho_times_s: np.ndarray, samples
     f_min = 1.0 / np.max(np.diff(tacho))
     cutoff_Hz = _CUTOFF_FRACTION * (samples_per_rev / 2) * f_min
     if cutoff_Hz < _MAX_CUTOFF_FRACTION_OF_FS * fs_Hz:
-        sos = signal.butter(_FILTER_ORDER, cutoff_Hz, fs=fs_Hz, output="sos")
+        sos = butter_sos(_FILTER_ORDER, cutoff_Hz, "lowpass", fs_Hz)
         x = signal.sosfiltfilt(sos, x, axis=-1)
 
     angle = np.arange((tacho.size - 1) * samples_per_rev) / samples_per_rev

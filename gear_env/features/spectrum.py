@@ -22,6 +22,7 @@ from gear_env.features.base import (
     Feature,
     Scale,
     as_signals,
+    butter_sos,
     check_band,
     check_fs,
     check_positive_int,
@@ -151,7 +152,7 @@ class EnvelopeSpectrum:
 
     def __call__(self, x: np.ndarray) -> Feature:
         x = as_signals(x)
-        sos = signal.butter(self.filter_order, self.band_Hz, btype="bandpass", fs=self.fs_Hz, output="sos")
+        sos = butter_sos(self.filter_order, self.band_Hz, "bandpass", self.fs_Hz)
         envelope = np.abs(signal.hilbert(signal.sosfiltfilt(sos, x, axis=-1), axis=-1))
         envelope -= envelope.mean(axis=-1, keepdims=True)
         freq, amp = _welch_amplitude(envelope, self.fs_Hz, self.segment_length, self.overlap, self.window)

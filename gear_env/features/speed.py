@@ -92,7 +92,7 @@ import numpy as np
 from scipy import ndimage, signal
 from scipy.interpolate import make_interp_spline
 
-from gear_env.features.base import as_signals, check_fs, check_positive_int
+from gear_env.features.base import as_signals, butter_sos, check_fs, check_positive_int
 from gear_env.physics.params import check_range
 
 __all__ = ["MIN_CONTRAST", "MIN_REVOLUTIONS", "SpeedEstimate", "band_limited", "estimate_speed"]
@@ -241,7 +241,7 @@ def _lowpass(z: np.ndarray, fs_Hz: float, bandwidth_Hz: float) -> np.ndarray:
 
     Odd reflection keeps a speed's value and slope at each end, so the ends do not bend towards a mirror.
     """
-    sos = signal.butter(_FILTER_ORDER, bandwidth_Hz, fs=fs_Hz, output="sos")
+    sos = butter_sos(_FILTER_ORDER, bandwidth_Hz, "lowpass", fs_Hz)
     pad = min(z.shape[-1] - 1, math.ceil(3.0 * fs_Hz / bandwidth_Hz))
     return signal.sosfiltfilt(sos, z, axis=-1, padlen=pad)
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -15,22 +14,11 @@ from torch import nn
 from gear_env.data.read import FAULT_CLASSES, DatasetSplit
 from gear_env.learn.metrics import classification_metrics
 from gear_env.learn.models import FeatureClassifier, device
+from gear_env.learn.saved import prepare
 
-__all__ = ["load_model", "load_split", "predict", "prepare", "save_model", "train_classifier"]
+__all__ = ["load_split", "predict", "train_classifier"]
 
 TARGETS = {"faulty": ("healthy", "faulty"), "fault_type": FAULT_CLASSES}
-
-
-def prepare(x: np.ndarray, scale: str) -> np.ndarray:
-    """Network input of a batch (n, *shape): log10 magnitude for linear-scale features (dB ones are
-    logarithmic already), then zero mean and unit deviation per sample."""
-    x = np.asarray(x, dtype=np.float64)
-    if scale != "dB":
-        top = np.abs(x).reshape(len(x), -1).max(axis=1).reshape((-1,) + (1,) * (x.ndim - 1))
-        x = np.log10(np.maximum(np.abs(x), 1e-9 * np.maximum(top, 1e-300)))
-    axes = tuple(range(1, x.ndim))
-    std = x.std(axis=axes, keepdims=True)
-    return ((x - x.mean(axis=axes, keepdims=True)) / np.where(std > 0, std, 1.0)).astype(np.float32)
 
 
 def load_split(path: str | Path, split: str, feature: str, target: str = "faulty"):
@@ -140,43 +128,3 @@ def train_classifier(dataset: str | Path, feature: str, *, target: str = "faulty
         xe, ye, _, _ = load_split(dataset, split, feature, target)
         record["metrics"][split] = classification_metrics(predict(model, xe), ye, classes)
     return model, record
-
-
-def save_model(model: FeatureClassifier, out: str | Path, record: dict[str, Any]) -> None:
-    """``model.pt`` (weights) and ``config.json`` (the record, metrics included) into ``out``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    torch.save(model.state_dict(), out / "model.pt")
-    (out / "config.json").write_text(json.dumps(record, indent=2) + "\n")
-
-
-def load_model(out: str | Path) -> tuple[FeatureClassifier, dict[str, Any]]:
-    """The model and record ``save_model`` wrote."""
-    out = Path(out)
-    if not (out / "model.pt").is_file() or not (out / "config.json").is_file():
-        raise ValueError(f"{out} holds no saved model (model.pt and config.json)")
-    try:
-        record = json.loads((out / "config.json").read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(f"{out / 'config.json'} is not the JSON save_model writes: {err}") from None
-    for section, keys in _RECORD_KEYS.items():
-        missing = [k for k in keys if not isinstance(record, dict) or not isinstance(record.get(section), dict)
-                   or k not in record[section]]
-        if missing:
-            raise ValueError(f"{out / 'config.json'} lacks {section}.{', '.join(missing)}: not a record save_model "
-                             "wrote (or an edited one); retrain or restore it")
-    cfg = record["config"]
-    model = FeatureClassifier(tuple(cfg["input_shape"]), len(cfg["classes"]))
-    try:
-        state = torch.load(out / "model.pt", map_location="cpu", weights_only=True)
-        model.load_state_dict(state)
-    except Exception as err:  # noqa: BLE001 - torch raises several kinds for a damaged file; all mean the same
-        raise ValueError(f"{out / 'model.pt'} cannot be read as this model's weights "
-                         f"({type(err).__name__}: {str(err)[:200]}): truncated or from another model") from None
-    model.eval()
-    return model, record
-
-
-_RECORD_KEYS = {"config": ("input_shape", "classes"),
-                "signal": ("feature_params", "sample_rate_Hz", "teeth", "window_samples")}
-"""What ``load_model``'s callers read from a record."""
