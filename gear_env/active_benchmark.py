@@ -33,6 +33,7 @@ import numpy as np
 
 from gear_env.data import build_dataset, load_recipe
 from gear_env.data.recipe import RECIPES
+from gear_env.learn.metrics import balanced_accuracy
 from gear_env.progress import progress_bar
 
 __all__ = ["PRESETS", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
@@ -47,11 +48,6 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 SYMMETRIC = [[0.0, 1.0], [1.0, 0.0]]
 """Decision costs of the benchmark: any wrong answer costs 1 (with balanced classes: reward = accuracy - 1)."""
-
-
-def balanced_accuracy(declared: np.ndarray, truth: np.ndarray) -> float:
-    """The mean of the healthy and the faulty recall."""
-    return float(np.mean([np.mean(declared[truth == c] == c) for c in (0, 1)]))
 
 
 def tune_threshold(scores: np.ndarray, truth: np.ndarray) -> float:

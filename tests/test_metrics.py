@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gear_env.learn.metrics import auc, classification_metrics
+from gear_env.learn.metrics import auc, balanced_accuracy, classification_metrics
 from gear_env.learn.train import independent_labels
 
 
@@ -55,3 +55,10 @@ def test_independent_labels_deal_every_class_each_label_in_proportion():
         assert np.allclose(shares, [1 / 6, 2 / 6, 3 / 6], atol=0.05)
     assert not np.array_equal(independent_labels(y, np.random.default_rng(1)), independent_labels(
         y, np.random.default_rng(2)))
+
+
+def test_balanced_accuracy_is_the_mean_recall_over_the_classes_present():
+    truth = np.array([0, 0, 0, 1, 1, 2])
+    declared = np.array([0, 0, -1, 1, 0, 2])  # -1: no decision, wrong for any class
+    assert balanced_accuracy(declared, truth) == (2 / 3 + 1 / 2 + 1) / 3
+    assert balanced_accuracy(declared[:5], truth[:5]) == (2 / 3 + 1 / 2) / 2  # class 2 absent: not averaged

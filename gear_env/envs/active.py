@@ -247,9 +247,9 @@ def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, datase
         raise ValueError(f"sampler = {sampler!r} must be a ScenarioSampler or a dict of its fields")
     given = dict(sampler or {})
     if classifier is not None:
-        from gear_env.learn.saved import load_model
+        from gear_env.learn.saved import load_record
 
-        signal = load_model(classifier)[1]["signal"]
+        signal = load_record(classifier)["signal"]  # its weights are loaded once, by Posterior
         given = {"duration_s": signal["window_samples"] / signal["sample_rate_Hz"],
                  "sample_rate_Hz": signal["sample_rate_Hz"]} | given
     if dataset is not None:

@@ -51,12 +51,12 @@ class Posterior:
             # A window starts anywhere in a revolution: it holds the feature's revolutions (pulses bounding
             # them) once revolutions + 1 periods fit, the rule ``window_features`` applies to each record.
             slowest = slowest_speed_rpm(sampler)
-            fastest_needed = 60.0 * (self.plan.revolutions + 1) / ((n - 2) / fs_Hz)
-            if slowest < fastest_needed:
+            needed_rpm = 60.0 * (self.plan.revolutions + 1) / ((n - 2) / fs_Hz)
+            if slowest < needed_rpm:
                 raise ValueError(
                     f"classifier = {str(model_dir)!r}: its {self.plan.kind!r} feature reads "
                     f"{self.plan.revolutions} revolutions, which a window of {n / fs_Hz:g} s starting anywhere "
-                    f"holds only above {fastest_needed:.0f} rpm; the sampler's gearbox slows to {slowest:.0f} rpm "
+                    f"holds only above {needed_rpm:.0f} rpm; the sampler's gearbox slows to {slowest:.0f} rpm "
                     "under its largest torque: give a sampler with lighter loads, or a classifier trained on "
                     "longer windows or fewer revolutions")
         self.scale = dict(sig["feature_params"]).get("scale", "linear")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["auc", "classification_metrics"]
+__all__ = ["auc", "balanced_accuracy", "classification_metrics"]
 
 
 def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classes: list[str],
@@ -26,7 +26,6 @@ def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classe
     np.add.at(confusion, (labels, pred), 1)
     support = confusion.sum(axis=1)
     recall = {c: (float(confusion[i, i] / support[i]) if support[i] else None) for i, c in enumerate(classes)}
-    present = [r for r in recall.values() if r is not None]
     confidence = probabilities.max(axis=1)
     correct = pred == labels
     edges = np.linspace(0.0, 1.0, bins + 1)
@@ -40,12 +39,19 @@ def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classe
     return {
         "samples": int(labels.size),
         "accuracy": float(correct.mean()),
-        "balanced_accuracy": float(np.mean(present)),
+        "balanced_accuracy": balanced_accuracy(pred, labels),
         "per_class_recall": recall,
         "confusion_matrix": confusion.tolist(),
         "classes": list(classes),
         "expected_calibration_error": float(ece),
     } | binary
+
+
+def balanced_accuracy(declared: np.ndarray, truth: np.ndarray) -> float:
+    """The mean recall over the classes present in ``truth``: the share of each class's samples declared as
+    that class (a declaration outside the classes, e.g. -1 for none, counts as wrong)."""
+    declared, truth = np.asarray(declared), np.asarray(truth)
+    return float(np.mean([np.mean(declared[truth == c] == c) for c in np.unique(truth)]))
 
 
 def auc(scores: np.ndarray, positive: np.ndarray) -> float | None:

@@ -9,6 +9,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from gear_env.learn.metrics import balanced_accuracy
+
 __all__ = ["ALGOS", "LearningCurve", "evaluate_agent", "make_agent"]
 
 
@@ -27,13 +29,11 @@ def make_agent(env: gym.Env, algo: str = "ppo", seed: int = 0, tensorboard_log: 
     if algo == "recurrent_ppo":
         from sb3_contrib import RecurrentPPO
 
-        return RecurrentPPO(f"{kind}LstmPolicy", env, seed=seed, tensorboard_log=tensorboard_log,
-                            **({"n_steps": 256, "batch_size": 64} | kwargs))
-    if algo == "ppo":
-        return PPO(f"{kind}Policy", env, seed=seed, tensorboard_log=tensorboard_log,
-                   **({"n_steps": 256, "batch_size": 64} | kwargs))
-    return DQN(f"{kind}Policy", env, seed=seed, tensorboard_log=tensorboard_log,
-               **({"learning_starts": 256, "buffer_size": 20_000} | kwargs))
+        cls, policy = RecurrentPPO, f"{kind}LstmPolicy"
+    else:
+        cls, policy = {"ppo": PPO, "dqn": DQN}[algo], f"{kind}Policy"
+    defaults = {"learning_starts": 256, "buffer_size": 20_000} if algo == "dqn" else {"n_steps": 256, "batch_size": 64}
+    return cls(policy, env, seed=seed, tensorboard_log=tensorboard_log, **(defaults | kwargs))
 
 
 class LearningCurve(BaseCallback):
@@ -75,7 +75,6 @@ def evaluate_agent(model, env: gym.Env, episodes: int, seed: int) -> dict[str, A
         windows.append(int(info.get("windows_used", 1)))
         obs, info = env.reset()
     truths, declared = np.array(truths), np.array(declared)
-    recalls = [float(np.mean(declared[truths == c] == c)) for c in np.unique(truths)]
     return {"episodes": episodes, "accuracy": float(np.mean(declared == truths)),
-            "balanced_accuracy": float(np.mean(recalls)), "mean_reward": float(np.mean(rewards)),
+            "balanced_accuracy": balanced_accuracy(declared, truths), "mean_reward": float(np.mean(rewards)),
             "mean_windows": float(np.mean(windows))}

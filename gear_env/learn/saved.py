@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SavedClassifier", "load_model", "prepare", "save_model"]
+__all__ = ["SavedClassifier", "load_model", "load_record", "prepare", "save_model"]
 
 WEIGHTS = "weights.npz"
 CONFIG = "config.json"
@@ -71,9 +71,9 @@ def save_model(model, out: str | Path, record: dict[str, Any]) -> None:
     (out / CONFIG).write_text(json.dumps(record, indent=2) + "\n")
 
 
-def load_model(out: str | Path) -> tuple[SavedClassifier, dict[str, Any]]:
-    """The classifier and record ``save_model`` wrote into ``out``; ``ValueError`` naming the file when one is
-    missing, damaged or not this model's."""
+def load_record(out: str | Path) -> dict[str, Any]:
+    """The record (``config.json``) ``save_model`` wrote into ``out``, checked to hold what callers read, without
+    reading the weights; ``ValueError`` naming the file when a file is missing or the record damaged."""
     out = Path(out)
     if not (out / WEIGHTS).is_file() or not (out / CONFIG).is_file():
         old = " (model.pt is the format before weights.npz: retrain)" if (out / "model.pt").is_file() else ""
@@ -88,6 +88,14 @@ def load_model(out: str | Path) -> tuple[SavedClassifier, dict[str, Any]]:
         if missing:
             raise ValueError(f"{out / CONFIG} lacks {section}.{', '.join(missing)}: not a record save_model "
                              "wrote (or an edited one); retrain or restore it")
+    return record
+
+
+def load_model(out: str | Path) -> tuple[SavedClassifier, dict[str, Any]]:
+    """The classifier and record ``save_model`` wrote into ``out``; ``ValueError`` naming the file when one is
+    missing, damaged or not this model's."""
+    out = Path(out)
+    record = load_record(out)
     cfg = record["config"]
     input_shape = tuple(int(s) for s in cfg["input_shape"])
     expected = weight_shapes(input_shape, len(cfg["classes"]))
@@ -116,7 +124,6 @@ class SavedClassifier:
     def __init__(self, input_shape: tuple[int, ...], weights: dict[str, np.ndarray]):
         self.input_shape = tuple(input_shape)
         self.weights = {k: np.asarray(v, dtype=np.float32) for k, v in weights.items()}
-        self.n_classes = self.weights["head.2.bias"].shape[0]
 
     def predict_proba(self, x: np.ndarray) -> np.ndarray:
         """Class probabilities (n, k) in float64 of a batch ``x`` (n, *input_shape) of ``prepare``'s inputs."""
