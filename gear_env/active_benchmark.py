@@ -10,7 +10,7 @@ once by the classifier: its log-odds of a fault, the ``"posterior"`` observation
 Compared on the same episodes, by balanced accuracy against the mean number of windows used:
 
 - **fixed-k classifiers**, k = 1 .. 8: faulty where the mean log-odds of the first k windows exceeds a
-  threshold, chosen per k on the validation split for the best balanced accuracy;
+  threshold, chosen per k on the train split (the agents' episodes) for the best balanced accuracy;
 - **Wald's sequential test** (``sequential_test``), a hand-made adaptive rule for reference: stop once the
   summed log-odds (less the k = 1 threshold) leave +-bound, at a few bounds;
 - **the agent**: sb3-contrib's ``RecurrentPPO`` (an LSTM policy) trained on the train split, at several
@@ -18,7 +18,9 @@ Compared on the same episodes, by balanced accuracy against the mean number of w
   with fault probability 0.5 its expected reward is minus the error rate minus the windows' cost. Its
   learning curve is the mean episode reward over training.
 
-Also reported: how the windows' log-odds spread within and between episodes (``evidence_spread``). Writes
+The rules' balanced accuracies come with a 95 % bootstrap interval over the split's episodes, the agents'
+with a 95 % interval over seeds. Also reported: how the windows' log-odds spread within and between
+episodes (``evidence_spread``). Writes
 ``results.json``, ``results.md``, ``accuracy_vs_windows.png`` and ``learning_curves.png``.
 """
 
@@ -36,7 +38,7 @@ from gear_env.data.recipe import RECIPES
 from gear_env.learn.metrics import balanced_accuracy
 from gear_env.progress import progress_bar
 
-__all__ = ["PRESETS", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
+__all__ = ["PRESETS", "bootstrap_interval", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
 
 PRESETS: dict[str, dict[str, Any]] = {
     "quick": {"windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml",
@@ -60,11 +62,21 @@ def tune_threshold(scores: np.ndarray, truth: np.ndarray) -> float:
     return float(candidates[best[np.argmin(np.abs(candidates[best]))]])
 
 
-def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float) -> dict[str, float]:
-    """Balanced accuracy of deciding on the mean log-odds of the first ``k`` windows, (episodes, windows)."""
+def bootstrap_interval(declared: np.ndarray, truth: np.ndarray, draws: int = 1000) -> list[float]:
+    """The 95 % percentile interval of the balanced accuracy over ``draws`` resamplings of the episodes (with
+    replacement, a fixed seed): how much the figure owes to which episodes the split happened to hold."""
+    rng = np.random.default_rng(0)
+    picks = rng.integers(0, truth.size, size=(draws, truth.size))
+    values = [balanced_accuracy(declared[i], truth[i]) for i in picks]
+    return [float(v) for v in np.percentile(values, [2.5, 97.5])]
+
+
+def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float) -> dict[str, Any]:
+    """Balanced accuracy (and its ``bootstrap_interval``) of deciding on the mean log-odds of the first ``k``
+    windows, (episodes, windows)."""
     declared = (log_odds[:, :k].mean(axis=1) > threshold).astype(int)
     return {"k": k, "threshold": threshold, "balanced_accuracy": balanced_accuracy(declared, truth),
-            "false_alarm_rate": float(np.mean(declared[truth == 0] == 1))}
+            "ci95": bootstrap_interval(declared, truth), "false_alarm_rate": float(np.mean(declared[truth == 0] == 1))}
 
 
 def evidence_spread(log_odds: np.ndarray) -> dict[str, float]:
@@ -85,7 +97,7 @@ def sequential_test(log_odds: np.ndarray, truth: np.ndarray, threshold: float, b
     stop = np.argmax(out, axis=1)
     declared = (sums[np.arange(len(sums)), stop] > 0).astype(int)
     return {"bound": bound, "threshold": threshold, "mean_windows": float(np.mean(stop + 1)),
-            "balanced_accuracy": balanced_accuracy(declared, truth)}
+            "balanced_accuracy": balanced_accuracy(declared, truth), "ci95": bootstrap_interval(declared, truth)}
 
 
 def _build(recipe: Path, out: Path, workers: int | None) -> None:
@@ -134,7 +146,8 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
                 for split, env in envs.items()}
     classifier_s = time.perf_counter() - t1
     spread = {split: evidence_spread(log_odds) for split, (log_odds, _) in evidence.items()}
-    thresholds = [tune_threshold(evidence["validation"][0][:, :k].mean(axis=1), evidence["validation"][1])
+    # Tuned on the agents' own episodes, so that no rule has seen the splits it is scored on.
+    thresholds = [tune_threshold(evidence["train"][0][:, :k].mean(axis=1), evidence["train"][1])
                   for k in range(1, w + 1)]
     fixed = {split: [fixed_k(*evidence[split], k, thresholds[k - 1]) for k in range(1, w + 1)]
              for split in ("validation", "test")}
@@ -215,18 +228,23 @@ def markdown(result: dict[str, Any]) -> str:
 
     lines = ["| decision rule | windows used (test) | balanced accuracy, in distribution | balanced accuracy, "
              "unseen loads |", "|---|---|---|---|"]
+    def rule(r: dict[str, Any]) -> str:
+        return f"{r['balanced_accuracy']:.3f} ({r['ci95'][0]:.3f}-{r['ci95'][1]:.3f})"
+
     for val, test in zip(result["fixed_k"]["validation"], result["fixed_k"]["test"], strict=True):
         lines.append(f"| fixed k = {test['k']} (mean log-odds > {test['threshold']:.2f}) | {test['k']} | "
-                     f"{val['balanced_accuracy']:.3f} | {test['balanced_accuracy']:.3f} |")
+                     f"{rule(val)} | {rule(test)} |")
     for val, test in zip(result["sequential_test"]["validation"], result["sequential_test"]["test"], strict=True):
-        lines.append(f"| sequential test, bound {test['bound']:g} | {test['mean_windows']:.2f} | "
-                     f"{val['balanced_accuracy']:.3f} | {test['balanced_accuracy']:.3f} |")
+        lines.append(f"| sequential test, bound {test['bound']:g} | {test['mean_windows']:.2f} | {rule(val)} | "
+                     f"{rule(test)} |")
     for cost, row in result["summary"]["agents"].items():
         lines.append(f"| RecurrentPPO, window cost {cost} | {_cell(row['test']['mean_windows'])} | "
                      f"{_cell(row['validation']['balanced_accuracy'])} | {_cell(row['test']['balanced_accuracy'])} |")
     s = result["summary"]
     best = s["best_fixed_k_test"]
     spread = result["evidence_spread"]["test"]
+    lines += ["", "Rules: balanced accuracy (95 % bootstrap interval over the split's episodes), thresholds tuned on "
+              "the train split. Agents: mean +- 95 % interval over seeds."]
     lines += ["", f"Log-odds of the windows of an unseen-load episode: variance "
               f"{spread['within_episode_variance']:.2f} within an episode, {spread['between_episode_variance']:.2f} "
               "between episodes' means."]
@@ -245,7 +263,10 @@ def _figures(result: dict[str, Any], out: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, split, title in ((axes[0], "validation", "in distribution"), (axes[1], "test", "unseen loads")):
         rows = result["fixed_k"][split]
-        ax.plot([r["k"] for r in rows], [r["balanced_accuracy"] for r in rows], "o-", color="k", label="fixed k")
+        acc = np.array([r["balanced_accuracy"] for r in rows])
+        spread = np.abs(np.array([r["ci95"] for r in rows]).T - acc)
+        ax.errorbar([r["k"] for r in rows], acc, yerr=spread, fmt="o-", color="k", capsize=2,
+                    label="fixed k (95 % bootstrap interval)")
         seq = result["sequential_test"][split]
         ax.plot([r["mean_windows"] for r in seq], [r["balanced_accuracy"] for r in seq], "s--", color="grey",
                 label="sequential test, bounds " + ", ".join(f"{r['bound']:g}" for r in seq))

@@ -13,6 +13,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import gear_env  # noqa: F401 - registers the envs
 from gear_env.active_benchmark import (
+    bootstrap_interval,
     evidence_spread,
     fixed_k,
     run_active_benchmark,
@@ -24,6 +25,7 @@ from gear_env.data.recipe import parse_recipe
 from gear_env.diagnose import diagnose
 from gear_env.envs.posterior import LOG_ODDS_CLIP
 from gear_env.learn import save_model, train_classifier
+from gear_env.learn.metrics import balanced_accuracy
 from gear_env.learn.rl import evaluate_agent, make_agent
 from gear_env.serialize import to_dict
 
@@ -195,7 +197,7 @@ def test_fixed_k_and_its_threshold():
     t = tune_threshold(log_odds[:, :2].mean(axis=1), truth)
     assert t == 0.0  # means -0.5, -2, 1.5, 1: every t in [-0.5, 1) separates them; 0 is the nearest to 0
     assert fixed_k(log_odds, truth, 2, t) == {"k": 2, "threshold": 0.0, "balanced_accuracy": 1.0,
-                                              "false_alarm_rate": 0.0}
+                                              "ci95": [1.0, 1.0], "false_alarm_rate": 0.0}
     inverted = np.array([3.0, 4.0, 1.0, 2.0])  # faulty ranked below healthy: no threshold beats chance
     assert tune_threshold(inverted, truth) == 0.0
     assert fixed_k(inverted[:, None], truth, 1, 0.0)["balanced_accuracy"] == 0.5
@@ -241,6 +243,18 @@ def test_the_agent_script_trains_a_recurrent_agent_on_the_posterior(tiny, tmp_pa
     assert done.returncode == 2 and done.stderr.strip().splitlines() == [
         "train_sb3.py: error: --classifier applies to GearActiveDiagnosis-v0 (observation posterior), not "
         "GearDiagnosis-v0"]  # one line, no traceback
+
+
+def test_the_bootstrap_interval_holds_the_figure_and_widens_with_fewer_episodes():
+    rng = np.random.default_rng(3)
+    truth = rng.integers(0, 2, 400)
+    declared = np.where(rng.random(400) < 0.7, truth, 1 - truth)  # right 70 % of the time
+    value = balanced_accuracy(declared, truth)
+    wide, narrow = bootstrap_interval(declared[:100], truth[:100]), bootstrap_interval(declared, truth)
+    assert narrow[0] < value < narrow[1]
+    # the half-width of a proportion over n episodes goes as 1 / sqrt(n): about 0.045 at 400, 0.09 at 100
+    assert 0.03 < (narrow[1] - narrow[0]) / 2 < 0.06 and 0.06 < (wide[1] - wide[0]) / 2 < 0.12
+    assert bootstrap_interval(declared, truth) == narrow  # a fixed seed
 
 
 def test_the_evidence_spread_splits_within_from_between_episodes():
