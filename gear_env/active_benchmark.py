@@ -44,7 +44,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "quick": {"windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml",
               "classifier_feature": "indicators", "classifier_epochs": 30, "max_windows": 8,
               "window_costs": (0.0, 0.005, 0.02), "seeds": (0, 1, 2), "timesteps": 40_960,
-              "eval_repeats": 2, "sequential_bounds": (0.5, 1.0, 2.0, 4.0),
+              "sequential_bounds": (0.5, 1.0, 2.0, 4.0),
               "agent_kwargs": {"n_steps": 2048, "batch_size": 256, "n_epochs": 4, "ent_coef": 0.05, "gamma": 1.0,
                                "policy_kwargs": {"lstm_hidden_size": 32, "net_arch": [32]}}},
 }
@@ -191,8 +191,8 @@ def _agents(envs: dict, cfg: dict, log) -> list[dict[str, Any]]:
                     agent = make_agent(envs["train"], "recurrent_ppo", seed, **cfg["agent_kwargs"])
                     curve = LearningCurve()
                     agent.learn(total_timesteps=cfg["timesteps"], callback=curve)
-                    scores = {split: evaluate_agent(agent, envs[split], cfg["eval_repeats"] * len(envs[split].replay),
-                                                    seed + 1) for split in ("validation", "test")}
+                    scores = {split: evaluate_agent(agent, envs[split], "all", seed + 1)
+                              for split in ("validation", "test")}
                     agents.append({"window_cost": cost, "seed": seed, "learning_curve": curve.points, **scores})
                     progress(i * len(cfg["seeds"]) + j + 1, runs)
                     log(f"window cost {cost:g} seed {seed}: test balanced accuracy "

@@ -186,6 +186,25 @@ def test_a_recurrent_agent_trains_and_is_evaluated_with_its_state(tiny):
     scores = evaluate_agent(agent, _posterior(tiny, dataset=str(tiny / "episodes"), split="test"), 16, 1)
     assert 1.0 <= scores["mean_windows"] <= 4.0 and 0.0 <= scores["balanced_accuracy"] <= 1.0
     assert scores == evaluate_agent(agent, _posterior(tiny, dataset=str(tiny / "episodes"), split="test"), 16, 1)
+    # "all": every stored episode once, in order, as the fixed rules see them; the seed then changes nothing
+    test = _posterior(tiny, dataset=str(tiny / "episodes"), split="test")
+    every = evaluate_agent(agent, test, "all", 1)
+    assert every["episodes"] == len(test.unwrapped.replay) == 8 and every == evaluate_agent(agent, test, "all", 5)
+    with pytest.raises(ValueError, match=r"episodes = 'all' scores every stored episode: the env must replay"):
+        evaluate_agent(agent, _posterior(tiny), "all", 1)
+    with pytest.raises(ValueError, match=r"episodes = 0 must be an int >= 1 or 'all'"):
+        evaluate_agent(agent, test, 0, 1)
+
+
+def test_the_episode_option_replays_a_stored_episode(tiny):
+    env = _posterior(tiny, dataset=str(tiny / "episodes"), split="test")
+    for i in range(len(env.unwrapped.replay)):
+        obs, info = env.reset(seed=100 + i, options={"episode": i})
+        looks, stored = env.unwrapped.replay.episode(i)
+        assert info["scenario_json"] == stored["scenario_json"]
+        np.testing.assert_array_equal(obs["latest"], looks[0, 0])
+    with pytest.raises(ValueError, match=r"reset options\['episode'\] = 8 must be an int from 0 to 7"):
+        env.reset(options={"episode": 8})
 
 
 def test_fixed_k_and_its_threshold():
@@ -206,7 +225,7 @@ def test_fixed_k_and_its_threshold():
 def test_the_active_benchmark_runs_end_to_end_on_tiny_recipes(tiny, tmp_path):
     result = run_active_benchmark(
         tmp_path, recipes={"windows": tiny / "windows.toml", "episodes": tiny / "episodes.toml"}, workers=1,
-        settings={"max_windows": 4, "window_costs": (0.01,), "seeds": (0,), "timesteps": 128, "eval_repeats": 1,
+        settings={"max_windows": 4, "window_costs": (0.01,), "seeds": (0,), "timesteps": 128,
                   "classifier_epochs": 2}, log=lambda _: None)
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["summary"] == json.loads(json.dumps(result["summary"]))

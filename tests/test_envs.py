@@ -17,6 +17,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import gear_env  # noqa: F401 - registers the envs
 from gear_env import Scenario, SolverSettings, simulate
 from gear_env.data import build_dataset
+from gear_env.data.read import DatasetSplit
 from gear_env.envs import OBSERVATION_KINDS, REWARD_THRESHOLD, register_envs
 
 FAST = {"duration_s": 0.25}  # short windows keep the tests quick; the default is 0.5 s
@@ -316,8 +317,23 @@ def test_reset_options_that_would_leave_the_observation_space_are_refused(env_id
     assert env.observation_space.contains(obs)
 
 
-def test_replay_mode_takes_no_reset_options(quick_dataset):
+def test_replay_mode_takes_only_the_episode_option(quick_dataset):
     env = gym.make("gear_env:GearDiagnosis-v0", observation="spectrum", dataset=str(quick_dataset))
-    with pytest.raises(ValueError, match=r"replay mode serves the dataset's stored episodes and takes no options"):
+    with pytest.raises(ValueError, match=r"replay mode serves the dataset's stored episodes and takes no options "
+                                         r"but 'episode'"):
         env.reset(seed=0, options={"sampler": {"fault_probability": 1.0}})
     env.reset(seed=0)
+    stored = DatasetSplit(str(quick_dataset), "train")
+    n = len(stored)
+    for i in (0, n - 1):  # the option serves stored sample i, whatever the seed
+        obs, info = env.reset(seed=i + 7, options={"episode": i})
+        assert info["scenario_json"] == stored.scenario(i).to_json(indent=None)
+        again, _ = env.reset(options={"episode": i})
+        np.testing.assert_array_equal(obs, again)
+    for bad in (n, -1, 1.0, True):
+        with pytest.raises(ValueError, match=rf"reset options\['episode'\] = {bad!r} must be an int from 0 to {n - 1}"):
+            env.reset(options={"episode": bad})
+    simulated = gym.make("gear_env:GearDiagnosis-v0", observation="spectrum")
+    with pytest.raises(ValueError, match=r"reset options\['episode'\] picks a stored episode: it applies to replay "
+                                         r"mode only"):
+        simulated.reset(options={"episode": 0})

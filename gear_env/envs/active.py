@@ -92,7 +92,8 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset that stores
       signals at least `max_windows x window_s` long; every window is observed once, at construction.
       Unset sampler fields come from the split's own sampler (its rig, rate and channels), the window
-      length from the classifier, else the stored duration / `max_windows`.
+      length from the classifier, else the stored duration / `max_windows`. As in `GearDiagnosis-v0`,
+      `reset(options={"episode": i})` replays stored episode i.
 
     ## Version History
 
@@ -181,8 +182,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         super().reset(seed=seed)
         d = self.diagnosis
         if self.replay is not None:
-            d.check_options(options)  # replay takes none
-            self._index = int(self.np_random.integers(len(self.replay)))
+            self._index = d.replay_pick(options, self.np_random)
             self._looks, self._base_info = self.replay.episode(self._index)
             self._acceleration = None  # read from the dataset only to render
         else:

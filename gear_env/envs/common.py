@@ -115,7 +115,7 @@ class Diagnosis:
         Options: ``"sampler"`` (ScenarioSampler fields to change for this episode) or ``"scenario"`` (a
         Scenario to run). The recorded channels and the sample rate set the observation space, and the
         episode needs ``duration_s`` of signal: an option that would change them is refused (make another
-        env instead). Replay mode serves stored episodes and takes no options.
+        env instead). Replay mode serves stored episodes (see ``replay_pick``).
         """
         options = self.check_options(options)
         if "scenario" in options:
@@ -139,18 +139,37 @@ class Diagnosis:
         return drawn if duration_s == sampler.duration_s else [replace(s, duration_s=duration_s) for s in drawn]
 
     def check_options(self, options: dict | None) -> dict:
-        """``options`` (None: none) if its keys are known and the mode takes them (replay takes none)."""
+        """``options`` (None: none) if its keys are known and the mode takes them: simulation takes
+        ``"sampler"`` and ``"scenario"``, replay only ``"episode"``."""
         options = {} if options is None else options
         if not isinstance(options, dict):
             raise ValueError(f"reset options = {options!r} must be a dict")
         for key in options:
-            if key not in ("sampler", "scenario"):
+            if key not in ("sampler", "scenario", "episode"):
                 raise ValueError(f"reset options: unknown key {key!r}; allowed: 'sampler' (dict of ScenarioSampler "
-                                 "fields to change), 'scenario' (a Scenario to run)")
-        if self.replay is not None and options:
+                                 "fields to change), 'scenario' (a Scenario to run), 'episode' (in replay mode, "
+                                 "the index of a stored episode)")
+        if self.replay is None and "episode" in options:
+            raise ValueError("reset options['episode'] picks a stored episode: it applies to replay mode only "
+                             "(make the env with dataset=)")
+        if self.replay is not None and set(options) - {"episode"}:
             raise ValueError(f"reset options = {options!r}: replay mode serves the dataset's stored episodes and "
-                             "takes no options (make an env without dataset= to simulate)")
+                             "takes no options but 'episode' (make an env without dataset= to simulate)")
         return options
+
+    def replay_pick(self, options: dict | None, rng: np.random.Generator) -> int:
+        """The stored episode a replay-mode reset serves: ``options={"episode": i}`` picks stored episode i (0 to
+        the split's size - 1), as when an agent is scored on every episode once; without it, one drawn with
+        ``rng``."""
+        options = self.check_options(options)
+        n = len(self.replay)
+        if "episode" not in options:
+            return int(rng.integers(n))
+        i = options["episode"]
+        if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < n:
+            raise ValueError(f"reset options['episode'] = {i!r} must be an int from 0 to {n - 1} (the replayed "
+                             f"split holds {n} episodes)")
+        return int(i)
 
     def _check(self, channels, rate_Hz: float, available_s: float, needed_s: float, where: str) -> None:
         env = self.sampler

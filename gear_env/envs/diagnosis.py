@@ -31,9 +31,7 @@ __all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
 def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | None) -> list[dict[str, Any]]:
     """Draw one episode per generator: simulated in one batch, or replayed from the dataset."""
     if diag.replay is not None:
-        diag.check_options(options)  # replay takes none
-        picks = [int(rng.integers(len(diag.replay))) for rng in rngs]
-        return [diag.replay.episode(i, base_info) for i in picks]
+        return [diag.replay.episode(diag.replay_pick(options, rng), base_info) for rng in rngs]
     scenarios = diag.scenarios(options, rngs, diag.window_s)
     responses = simulate_batch(scenarios)
     windows = np.stack([r.acceleration[:, : diag.n] for r in responses])
@@ -98,7 +96,9 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
       loads and faults, the exact solver). `reset(options={"sampler": {...}})`
       changes fields for one episode; `options={"scenario": Scenario(...)}` runs a given one.
     - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset
-      (it must store signals); observations are computed once, at construction.
+      (it must store signals); observations are computed once, at construction. Each reset draws
+      one; `reset(options={"episode": i})` replays stored episode i instead (the only option replay
+      takes), so that an agent can be scored on every episode once.
     - `render_mode`: `"rgb_array"` (the window and its STFT) or `"human"`.
 
     ## Version History

@@ -53,15 +53,27 @@ class LearningCurve(BaseCallback):
             self.points.append((int(self.num_timesteps), float(np.mean([e["r"] for e in episodes]))))
 
 
-def evaluate_agent(model, env: gym.Env, episodes: int, seed: int) -> dict[str, Any]:
+def evaluate_agent(model, env: gym.Env, episodes: int | str, seed: int) -> dict[str, Any]:
     """Accuracy and balanced accuracy of the final decisions, mean reward and mean windows used.
 
-    An episode ended without a decision counts as wrong. A recurrent policy gets its state back each
-    step and a fresh one at each episode's start (other policies ignore both).
+    ``episodes``: how many to draw (with ``seed``), or ``"all"``: in replay mode, every stored episode once,
+    in order (``reset(options={"episode": i})``), the episodes a fixed rule is scored on. An episode ended
+    without a decision counts as wrong. A recurrent policy gets its state back each step and a fresh one at
+    each episode's start (other policies ignore both).
     """
+    if episodes == "all":
+        replay = env.unwrapped.diagnosis.replay
+        if replay is None:
+            raise ValueError("episodes = 'all' scores every stored episode: the env must replay a dataset "
+                             "(make it with dataset=)")
+        resets = [{"options": {"episode": i}} for i in range(len(replay))]
+    elif isinstance(episodes, int) and not isinstance(episodes, bool) and episodes >= 1:
+        resets = [{}] * episodes
+    else:
+        raise ValueError(f"episodes = {episodes!r} must be an int >= 1 or 'all'")
     truths, declared, rewards, windows = [], [], [], []
-    obs, info = env.reset(seed=seed)
-    for _ in range(episodes):
+    for i, kwargs in enumerate(resets):
+        obs, info = env.reset(seed=seed if i == 0 else None, **kwargs)
         total, done, state, start = 0.0, False, None, np.ones(1, dtype=bool)
         while not done:
             action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -73,8 +85,7 @@ def evaluate_agent(model, env: gym.Env, episodes: int, seed: int) -> dict[str, A
         declared.append(info.get("declared", -1))
         rewards.append(total)
         windows.append(int(info.get("windows_used", 1)))
-        obs, info = env.reset()
     truths, declared = np.array(truths), np.array(declared)
-    return {"episodes": episodes, "accuracy": float(np.mean(declared == truths)),
+    return {"episodes": len(resets), "accuracy": float(np.mean(declared == truths)),
             "balanced_accuracy": balanced_accuracy(declared, truths), "mean_reward": float(np.mean(rewards)),
             "mean_windows": float(np.mean(windows))}
