@@ -35,10 +35,10 @@ import numpy as np
 
 from gear_env.data import build_dataset, load_recipe
 from gear_env.data.recipe import RECIPES
-from gear_env.learn.metrics import balanced_accuracy
+from gear_env.learn.metrics import balanced_accuracy, bootstrap_interval
 from gear_env.progress import progress_bar
 
-__all__ = ["PRESETS", "bootstrap_interval", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
+__all__ = ["PRESETS", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
 
 PRESETS: dict[str, dict[str, Any]] = {
     "quick": {"windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml",
@@ -60,15 +60,6 @@ def tune_threshold(scores: np.ndarray, truth: np.ndarray) -> float:
     acc = np.array([balanced_accuracy((scores > t).astype(int), truth) for t in candidates])
     best = np.flatnonzero(acc >= acc.max() - 1e-12)
     return float(candidates[best[np.argmin(np.abs(candidates[best]))]])
-
-
-def bootstrap_interval(declared: np.ndarray, truth: np.ndarray, draws: int = 1000) -> list[float]:
-    """The 95 % percentile interval of the balanced accuracy over ``draws`` resamplings of the episodes (with
-    replacement, a fixed seed): how much the figure owes to which episodes the split happened to hold."""
-    rng = np.random.default_rng(0)
-    picks = rng.integers(0, truth.size, size=(draws, truth.size))
-    values = [balanced_accuracy(declared[i], truth[i]) for i in picks]
-    return [float(v) for v in np.percentile(values, [2.5, 97.5])]
 
 
 def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float) -> dict[str, Any]:
@@ -226,11 +217,11 @@ def markdown(result: dict[str, Any]) -> str:
     """The comparison as a Markdown table: fixed k, then the agent per window cost (mean +- 95 % over seeds)."""
     from gear_env.benchmark import _cell
 
-    lines = ["| decision rule | windows used (test) | balanced accuracy, in distribution | balanced accuracy, "
-             "unseen loads |", "|---|---|---|---|"]
     def rule(r: dict[str, Any]) -> str:
         return f"{r['balanced_accuracy']:.3f} ({r['ci95'][0]:.3f}-{r['ci95'][1]:.3f})"
 
+    lines = ["| decision rule | windows used (test) | balanced accuracy, in distribution | balanced accuracy, "
+             "unseen loads |", "|---|---|---|---|"]
     for val, test in zip(result["fixed_k"]["validation"], result["fixed_k"]["test"], strict=True):
         lines.append(f"| fixed k = {test['k']} (mean log-odds > {test['threshold']:.2f}) | {test['k']} | "
                      f"{rule(val)} | {rule(test)} |")

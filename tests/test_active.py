@@ -13,7 +13,6 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import gear_env  # noqa: F401 - registers the envs
 from gear_env.active_benchmark import (
-    bootstrap_interval,
     evidence_spread,
     fixed_k,
     run_active_benchmark,
@@ -25,7 +24,6 @@ from gear_env.data.recipe import parse_recipe
 from gear_env.diagnose import diagnose
 from gear_env.envs.posterior import LOG_ODDS_CLIP
 from gear_env.learn import save_model, train_classifier
-from gear_env.learn.metrics import balanced_accuracy
 from gear_env.learn.rl import evaluate_agent, make_agent
 from gear_env.serialize import to_dict
 
@@ -262,18 +260,6 @@ def test_the_agent_script_trains_a_recurrent_agent_on_the_posterior(tiny, tmp_pa
     assert done.returncode == 2 and done.stderr.strip().splitlines() == [
         "train_sb3.py: error: --classifier applies to GearActiveDiagnosis-v0 (observation posterior), not "
         "GearDiagnosis-v0"]  # one line, no traceback
-
-
-def test_the_bootstrap_interval_holds_the_figure_and_widens_with_fewer_episodes():
-    rng = np.random.default_rng(3)
-    truth = rng.integers(0, 2, 400)
-    declared = np.where(rng.random(400) < 0.7, truth, 1 - truth)  # right 70 % of the time
-    value = balanced_accuracy(declared, truth)
-    wide, narrow = bootstrap_interval(declared[:100], truth[:100]), bootstrap_interval(declared, truth)
-    assert narrow[0] < value < narrow[1]
-    # the half-width of a proportion over n episodes goes as 1 / sqrt(n): about 0.045 at 400, 0.09 at 100
-    assert 0.03 < (narrow[1] - narrow[0]) / 2 < 0.06 and 0.06 < (wide[1] - wide[0]) / 2 < 0.12
-    assert bootstrap_interval(declared, truth) == narrow  # a fixed seed
 
 
 def test_the_evidence_spread_splits_within_from_between_episodes():

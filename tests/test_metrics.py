@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gear_env.learn.metrics import auc, balanced_accuracy, classification_metrics
+from gear_env.learn.metrics import auc, balanced_accuracy, bootstrap_interval, classification_metrics
 from gear_env.learn.train import independent_labels
 
 
@@ -62,3 +62,15 @@ def test_balanced_accuracy_is_the_mean_recall_over_the_classes_present():
     declared = np.array([0, 0, -1, 1, 0, 2])  # -1: no decision, wrong for any class
     assert balanced_accuracy(declared, truth) == (2 / 3 + 1 / 2 + 1) / 3
     assert balanced_accuracy(declared[:5], truth[:5]) == (2 / 3 + 1 / 2) / 2  # class 2 absent: not averaged
+
+
+def test_the_bootstrap_interval_holds_the_figure_and_widens_with_fewer_episodes():
+    rng = np.random.default_rng(3)
+    truth = rng.integers(0, 2, 400)
+    declared = np.where(rng.random(400) < 0.7, truth, 1 - truth)  # right 70 % of the time
+    value = balanced_accuracy(declared, truth)
+    wide, narrow = bootstrap_interval(declared[:100], truth[:100]), bootstrap_interval(declared, truth)
+    assert narrow[0] < value < narrow[1]
+    # the half-width of a proportion over n episodes goes as 1 / sqrt(n): about 0.045 at 400, 0.09 at 100
+    assert 0.03 < (narrow[1] - narrow[0]) / 2 < 0.06 and 0.06 < (wide[1] - wide[0]) / 2 < 0.12
+    assert bootstrap_interval(declared, truth) == narrow  # a fixed seed

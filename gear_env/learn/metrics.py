@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["auc", "balanced_accuracy", "classification_metrics"]
+__all__ = ["auc", "balanced_accuracy", "bootstrap_interval", "classification_metrics"]
 
 
 def classification_metrics(probabilities: np.ndarray, labels: np.ndarray, classes: list[str],
@@ -66,3 +66,13 @@ def auc(scores: np.ndarray, positive: np.ndarray) -> float | None:
         return None
     ranks = rankdata(scores)
     return float((ranks[positive].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
+
+
+def bootstrap_interval(declared: np.ndarray, truth: np.ndarray, draws: int = 1000) -> list[float]:
+    """The 95 % percentile interval of the ``balanced_accuracy`` of ``declared`` over ``draws`` resamplings of
+    the samples (with replacement, a fixed seed): how much the figure owes to which samples a split happened
+    to hold."""
+    rng = np.random.default_rng(0)
+    picks = rng.integers(0, truth.size, size=(draws, truth.size))
+    values = [balanced_accuracy(declared[i], truth[i]) for i in picks]
+    return [float(v) for v in np.percentile(values, [2.5, 97.5])]
