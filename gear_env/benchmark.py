@@ -40,9 +40,9 @@ __all__ = ["PRESETS", "TEST_SETS", "run_benchmark", "scored_sets"]
 
 PRESETS = {
     "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 15, "agent_seeds": (0, 1, 2),
-              "agent_steps": 4096, "agent_episodes": 128},
+              "agent_steps": 4096},
     "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 20, "agent_seeds": (0, 1, 2),
-             "agent_steps": 8192, "agent_episodes": 256},
+             "agent_steps": 8192},
 }
 TEST_SETS = {
     "in distribution": ("validation",),
@@ -205,7 +205,7 @@ def _agents(data: Path, cfg: dict, log) -> dict[str, Any]:
     for seed in cfg["agent_seeds"]:
         model = make_agent(one_shot("train"), "ppo", seed)
         model.learn(total_timesteps=cfg["agent_steps"])
-        runs.append({split: evaluate_agent(model, one_shot(split), cfg["agent_episodes"], seed + 1)
+        runs.append({split: evaluate_agent(model, one_shot(split), "all", seed + 1)
                      for split in ("validation", "test")})
         log(f"{name} seed {seed}: in {runs[-1]['validation']['balanced_accuracy']:.3f}, "
             f"out {runs[-1]['test']['balanced_accuracy']:.3f}")
@@ -213,7 +213,8 @@ def _agents(data: Path, cfg: dict, log) -> dict[str, Any]:
         "in_distribution": _interval([r["validation"]["balanced_accuracy"] for r in runs]),
         "out_of_distribution": _interval([r["test"]["balanced_accuracy"] for r in runs]),
         "mean_windows": _interval([r["test"]["mean_windows"] for r in runs]),
-        "timesteps": cfg["agent_steps"], "episodes": cfg["agent_episodes"], "runs": runs,
+        "timesteps": cfg["agent_steps"], "episodes": {s: runs[0][s]["episodes"] for s in ("validation", "test")},
+        "runs": runs,
     }}
 
 

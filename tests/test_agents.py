@@ -96,7 +96,7 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
         text = text.replace(big, small)
     recipe = tmp_path / "tiny.toml"
     recipe.write_text(text)
-    small = {"seeds": (0, 1), "epochs": 2, "agent_seeds": (0,), "agent_steps": 256, "agent_episodes": 8}
+    small = {"seeds": (0, 1), "epochs": 2, "agent_seeds": (0,), "agent_steps": 256}
     lines = []
     out = tmp_path / "bench"
     result = run_benchmark(out, "quick", recipe=recipe, workers=1, settings=small, log=lines.append)
@@ -105,6 +105,8 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "tiny" in err and "classifiers" in err  # the dataset's and the classifiers' progress bars
     assert result["agents_s"] > 0.0 and len(result["agents"]) == 1
+    (agent,) = result["agents"].values()
+    assert agent["episodes"] == {"validation": 24, "test": 24}  # every stored episode, as the classifiers see them
     features = {"spectrum", "envelope", "stft", "swvd", "order", "order_stft", "order_swvd", "envelope_order",
                 "indicators"}
     assert set(result["features"]) == features
