@@ -38,7 +38,8 @@ from gear_env.data.recipe import RECIPES
 from gear_env.learn.metrics import balanced_accuracy, bootstrap_interval
 from gear_env.progress import progress_bar
 
-__all__ = ["PRESETS", "fixed_k", "run_active_benchmark", "sequential_test", "tune_threshold"]
+__all__ = ["PRESETS", "decide_k", "fixed_k", "paired_difference", "run_active_benchmark", "sequential_test",
+           "tune_threshold"]
 
 PRESETS: dict[str, dict[str, Any]] = {
     "quick": {"windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml",
@@ -48,6 +49,8 @@ PRESETS: dict[str, dict[str, Any]] = {
               "agent_kwargs": {"n_steps": 2048, "batch_size": 256, "n_epochs": 4, "ent_coef": 0.05, "gamma": 1.0,
                                "policy_kwargs": {"lstm_hidden_size": 32, "net_arch": [32]}}},
 }
+SCORED = ("validation", "test")
+"""The splits every rule and agent is scored on: in distribution and unseen loads (train tunes and trains)."""
 SYMMETRIC = [[0.0, 1.0], [1.0, 0.0]]
 """Decision costs of the benchmark: any wrong answer costs 1 (with balanced classes: reward = accuracy - 1)."""
 
@@ -62,12 +65,28 @@ def tune_threshold(scores: np.ndarray, truth: np.ndarray) -> float:
     return float(candidates[best[np.argmin(np.abs(candidates[best]))]])
 
 
-def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float) -> dict[str, Any]:
+def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float,
+            k1: np.ndarray | None = None) -> dict[str, Any]:
     """Balanced accuracy (and its ``bootstrap_interval``) of deciding on the mean log-odds of the first ``k``
-    windows, (episodes, windows)."""
-    declared = (log_odds[:, :k].mean(axis=1) > threshold).astype(int)
+    windows, (episodes, windows); with ``k1``, fixed k = 1's decisions on the same episodes, also
+    ``minus_k1``, the ``paired_difference``: what the k - 1 more windows gain."""
+    declared = decide_k(log_odds, k, threshold)
     return {"k": k, "threshold": threshold, "balanced_accuracy": balanced_accuracy(declared, truth),
-            "ci95": bootstrap_interval(declared, truth), "false_alarm_rate": float(np.mean(declared[truth == 0] == 1))}
+            "ci95": bootstrap_interval(declared, truth), "false_alarm_rate": float(np.mean(declared[truth == 0] == 1)),
+            **({} if k1 is None else {"minus_k1": paired_difference(declared, truth, k1)})}
+
+
+def paired_difference(declared: np.ndarray, truth: np.ndarray, baseline: np.ndarray) -> dict[str, Any]:
+    """The balanced accuracy of ``declared`` (samples,) or (runs, samples: their mean) minus ``baseline``'s, on
+    the same samples, with its 95 % ``bootstrap_interval`` (both resampled together)."""
+    runs = np.atleast_2d(declared)
+    return {"mean": float(np.mean([balanced_accuracy(r, truth) for r in runs]) - balanced_accuracy(baseline, truth)),
+            "ci95": bootstrap_interval(runs, truth, baseline=baseline)}
+
+
+def decide_k(log_odds: np.ndarray, k: int, threshold: float) -> np.ndarray:
+    """Faulty (1) where the mean log-odds of the first ``k`` windows, (episodes, windows), exceeds ``threshold``."""
+    return (log_odds[:, :k].mean(axis=1) > threshold).astype(int)
 
 
 def evidence_spread(log_odds: np.ndarray) -> dict[str, float]:
@@ -79,16 +98,19 @@ def evidence_spread(log_odds: np.ndarray) -> dict[str, float]:
             "mean_absolute_log_odds": float(np.mean(np.abs(log_odds)))}
 
 
-def sequential_test(log_odds: np.ndarray, truth: np.ndarray, threshold: float, bound: float) -> dict[str, float]:
+def sequential_test(log_odds: np.ndarray, truth: np.ndarray, threshold: float, bound: float,
+                    k1: np.ndarray | None = None) -> dict[str, Any]:
     """Wald's sequential test on the windows' log-odds, (episodes, windows): stop at the first window k where
-    |sum over the first k of (log-odds - threshold)| > bound (or at the last), faulty where the sum is > 0."""
+    |sum over the first k of (log-odds - threshold)| > bound (or at the last), faulty where the sum is > 0;
+    ``k1`` as in ``fixed_k``."""
     sums = np.cumsum(log_odds - threshold, axis=1)
     out = np.abs(sums) > bound
     out[:, -1] = True
     stop = np.argmax(out, axis=1)
     declared = (sums[np.arange(len(sums)), stop] > 0).astype(int)
     return {"bound": bound, "threshold": threshold, "mean_windows": float(np.mean(stop + 1)),
-            "balanced_accuracy": balanced_accuracy(declared, truth), "ci95": bootstrap_interval(declared, truth)}
+            "balanced_accuracy": balanced_accuracy(declared, truth), "ci95": bootstrap_interval(declared, truth),
+            **({} if k1 is None else {"minus_k1": paired_difference(declared, truth, k1)})}
 
 
 def _build(recipe: Path, out: Path, workers: int | None) -> None:
@@ -140,16 +162,18 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
     # Tuned on the agents' own episodes, so that no rule has seen the splits it is scored on.
     thresholds = [tune_threshold(evidence["train"][0][:, :k].mean(axis=1), evidence["train"][1])
                   for k in range(1, w + 1)]
-    fixed = {split: [fixed_k(*evidence[split], k, thresholds[k - 1]) for k in range(1, w + 1)]
-             for split in ("validation", "test")}
-    sequential = {split: [sequential_test(*evidence[split], thresholds[0], b) for b in cfg["sequential_bounds"]]
-                  for split in ("validation", "test")}
+    rules = {split: [decide_k(evidence[split][0], k, thresholds[k - 1]) for k in range(1, w + 1)]
+             for split in SCORED}
+    fixed = {split: [fixed_k(*evidence[split], k, thresholds[k - 1], rules[split][0]) for k in range(1, w + 1)]
+             for split in SCORED}
+    sequential = {split: [sequential_test(*evidence[split], thresholds[0], b, rules[split][0])
+                          for b in cfg["sequential_bounds"]] for split in SCORED}
     log(f"[3/4] fixed-k (classifier and scoring {classifier_s:.0f} s): test balanced accuracy " +
         ", ".join(f"k={r['k']} {r['balanced_accuracy']:.3f}" for r in fixed["test"]))
     log(f"[4/4] agents: RecurrentPPO x {len(cfg['window_costs'])} window costs x {len(cfg['seeds'])} seeds, "
         f"{cfg['timesteps']} steps each")
     t2 = time.perf_counter()
-    agents = _agents(envs, cfg, log)
+    agents, decisions = _agents(envs, cfg, log)
     agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipes": {k: str(v) for k, v in paths.items()}, "max_windows": w,
               "classifier": {"feature": cfg["classifier_feature"], "epochs": cfg["classifier_epochs"],
@@ -157,20 +181,22 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
               "episodes": {split: int(len(e[1])) for split, e in evidence.items()},
               "build_s": build_s, "classifier_s": classifier_s, "agents_s": agents_s,
               "evidence_spread": spread, "fixed_k": fixed, "sequential_test": sequential, "agents": agents,
-              "summary": summarize(fixed, agents, cfg["window_costs"])}
+              "summary": summarize(fixed, agents, cfg["window_costs"], decisions, rules,
+                                   {split: evidence[split][1] for split in SCORED})}
     (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / "results.md").write_text(markdown(result))
     _figures(result, out)
     return result
 
 
-def _agents(envs: dict, cfg: dict, log) -> list[dict[str, Any]]:
-    """RecurrentPPO per window cost and seed on the train split's episodes, scored on validation and test."""
+def _agents(envs: dict, cfg: dict, log) -> tuple[list[dict[str, Any]], dict[str, dict[float, list[np.ndarray]]]]:
+    """RecurrentPPO per window cost and seed on the train split's episodes, scored on ``SCORED``; and per split
+    and window cost, each seed's decisions on its episodes."""
     import torch
 
-    from gear_env.learn.rl import LearningCurve, evaluate_agent, make_agent
+    from gear_env.learn.rl import LearningCurve, episode_scores, make_agent, play_episodes
 
-    runs, agents = len(cfg["window_costs"]) * len(cfg["seeds"]), []
+    runs, agents, decisions = len(cfg["window_costs"]) * len(cfg["seeds"]), [], {split: {} for split in SCORED}
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # a 32-unit LSTM gains nothing from threads: two runs side by side went 2.4x faster
     try:
@@ -182,21 +208,27 @@ def _agents(envs: dict, cfg: dict, log) -> list[dict[str, Any]]:
                     agent = make_agent(envs["train"], "recurrent_ppo", seed, **cfg["agent_kwargs"])
                     curve = LearningCurve()
                     agent.learn(total_timesteps=cfg["timesteps"], callback=curve)
-                    scores = {split: evaluate_agent(agent, envs[split], "all", seed + 1)
-                              for split in ("validation", "test")}
+                    played = {split: play_episodes(agent, envs[split], "all", seed + 1) for split in SCORED}
+                    scores = {split: episode_scores(p) for split, p in played.items()}
+                    for split, p in played.items():
+                        decisions[split].setdefault(cost, []).append(p["declared"])
                     agents.append({"window_cost": cost, "seed": seed, "learning_curve": curve.points, **scores})
                     progress(i * len(cfg["seeds"]) + j + 1, runs)
                     log(f"window cost {cost:g} seed {seed}: test balanced accuracy "
                         f"{scores['test']['balanced_accuracy']:.3f} with {scores['test']['mean_windows']:.2f} windows")
     finally:
         torch.set_num_threads(threads)
-    return agents
+    return agents, decisions
 
 
-def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs) -> dict[str, Any]:
-    """Per window cost, the agents' mean (and per-seed) balanced accuracy and windows; the best fixed k on
-    test; and the verdict of the goal: an agent within 0.01 of the best fixed-k accuracy with at most
-    half of its windows."""
+def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs,
+              decisions: dict[str, dict[float, list[np.ndarray]]], rules: dict[str, list[np.ndarray]],
+              truths: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Per window cost, the agents' mean (and per-seed) balanced accuracy and windows, and per split their mean
+    minus fixed k = 1's and minus the split's best fixed k's, paired on the same episodes (``decisions`` per
+    split and cost, the seeds' decisions; ``rules`` per split, fixed k's decisions for k = 1 ..); the best
+    fixed k on test; and the verdict of the goal: an agent within 0.01 of the best fixed-k accuracy with at
+    most half of its windows."""
     from gear_env.benchmark import _summary
 
     best = max(fixed["test"], key=lambda r: r["balanced_accuracy"])
@@ -206,7 +238,12 @@ def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs) -> dict[s
         per_cost[f"{cost:g}"] = {
             split: {"balanced_accuracy": _summary([r[split]["balanced_accuracy"] for r in runs]),
                     "mean_windows": _summary([r[split]["mean_windows"] for r in runs])}
-            for split in ("validation", "test")}
+            for split in SCORED}
+        for split in SCORED:
+            top = max(fixed[split], key=lambda r: r["balanced_accuracy"])["k"]
+            for name, k in (("minus_k1", 1), ("minus_best_fixed_k", top)):
+                per_cost[f"{cost:g}"][split][name] = {
+                    "k": k, **paired_difference(np.stack(decisions[split][cost]), truths[split], rules[split][k - 1])}
     meets = [c for c, row in per_cost.items()
              if row["test"]["balanced_accuracy"]["mean"] >= best["balanced_accuracy"] - 0.01
              and row["test"]["mean_windows"]["mean"] <= best["k"] / 2]
@@ -214,11 +251,15 @@ def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs) -> dict[s
 
 
 def markdown(result: dict[str, Any]) -> str:
-    """The comparison as a Markdown table: fixed k, then the agent per window cost (mean +- 95 % over seeds)."""
+    """The comparison as Markdown tables: fixed k, the sequential test and the agent per window cost (mean +- 95 %
+    over seeds); then each minus fixed k = 1, and the agents minus the best fixed k, paired on the episodes."""
     from gear_env.benchmark import _cell
 
     def rule(r: dict[str, Any]) -> str:
         return f"{r['balanced_accuracy']:.3f} ({r['ci95'][0]:.3f}-{r['ci95'][1]:.3f})"
+
+    def diff(d: dict[str, Any]) -> str:
+        return f"{d['mean']:+.3f} ({d['ci95'][0]:+.3f} to {d['ci95'][1]:+.3f})"
 
     lines = ["| decision rule | windows used (test) | balanced accuracy, in distribution | balanced accuracy, "
              "unseen loads |", "|---|---|---|---|"]
@@ -242,6 +283,24 @@ def markdown(result: dict[str, Any]) -> str:
     lines += ["", f"Best fixed k on unseen loads: k = {best['k']}, {best['balanced_accuracy']:.3f}. Goal (within 0.01 "
               f"of it with at most {best['k'] / 2:g} windows) met at window costs: "
               f"{', '.join(s['goal_met_at_window_costs']) or 'none'}."]
+    lines += ["", "Balanced accuracy minus fixed k = 1's on the same episodes (95 % paired bootstrap interval: the "
+              "episodes resampled for both), what the more windows gain:", "",
+              "| decision rule | in distribution | unseen loads |", "|---|---|---|"]
+    for val, test in zip(result["fixed_k"]["validation"][1:], result["fixed_k"]["test"][1:], strict=True):
+        lines.append(f"| fixed k = {test['k']} | {diff(val['minus_k1'])} | {diff(test['minus_k1'])} |")
+    for val, test in zip(result["sequential_test"]["validation"], result["sequential_test"]["test"], strict=True):
+        lines.append(f"| sequential test, bound {test['bound']:g} | {diff(val['minus_k1'])} | "
+                     f"{diff(test['minus_k1'])} |")
+    for cost, row in s["agents"].items():
+        lines.append(f"| RecurrentPPO, window cost {cost} (mean over seeds) | {diff(row['validation']['minus_k1'])} | "
+                     f"{diff(row['test']['minus_k1'])} |")
+    first = next(iter(s["agents"].values()))
+    lines += ["", "The agents minus the split's best fixed k, paired as above:", "",
+              f"| agent | in distribution (k = {first['validation']['minus_best_fixed_k']['k']}) | unseen loads "
+              f"(k = {first['test']['minus_best_fixed_k']['k']}) |", "|---|---|---|"]
+    for cost, row in s["agents"].items():
+        lines.append(f"| RecurrentPPO, window cost {cost} | {diff(row['validation']['minus_best_fixed_k'])} | "
+                     f"{diff(row['test']['minus_best_fixed_k'])} |")
     return "\n".join(lines) + "\n"
 
 

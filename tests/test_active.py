@@ -13,6 +13,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import gear_env  # noqa: F401 - registers the envs
 from gear_env.active_benchmark import (
+    decide_k,
     evidence_spread,
     fixed_k,
     run_active_benchmark,
@@ -215,6 +216,8 @@ def test_fixed_k_and_its_threshold():
     assert t == 0.0  # means -0.5, -2, 1.5, 1: every t in [-0.5, 1) separates them; 0 is the nearest to 0
     assert fixed_k(log_odds, truth, 2, t) == {"k": 2, "threshold": 0.0, "balanced_accuracy": 1.0,
                                               "ci95": [1.0, 1.0], "false_alarm_rate": 0.0}
+    gain = fixed_k(log_odds, truth, 2, t, k1=decide_k(log_odds, 1, 0.0))["minus_k1"]  # the second window's worth
+    assert gain["mean"] == 0.5 and 0.0 <= gain["ci95"][0] <= gain["ci95"][1] <= 1.0
     inverted = np.array([3.0, 4.0, 1.0, 2.0])  # faulty ranked below healthy: no threshold beats chance
     assert tune_threshold(inverted, truth) == 0.0
     assert fixed_k(inverted[:, None], truth, 1, 0.0)["balanced_accuracy"] == 0.5
@@ -232,7 +235,19 @@ def test_the_active_benchmark_runs_end_to_end_on_tiny_recipes(tiny, tmp_path):
     assert all(v >= 0.0 for v in saved["evidence_spread"]["test"].values())
     agent = saved["agents"][0]
     assert agent["learning_curve"] and 1.0 <= agent["test"]["mean_windows"] <= 4.0
-    assert "| fixed k = 4" in (tmp_path / "results.md").read_text()
+    for split in ("validation", "test"):  # paired differences: the same episodes' decisions
+        fixed = saved["fixed_k"][split]
+        assert fixed[0]["minus_k1"] == {"mean": 0.0, "ci95": [0.0, 0.0]}
+        for row in fixed[1:] + saved["sequential_test"][split]:
+            assert row["minus_k1"]["mean"] == pytest.approx(row["balanced_accuracy"] - fixed[0]["balanced_accuracy"])
+        best = max(fixed, key=lambda r: r["balanced_accuracy"])["k"]
+        paired = saved["summary"]["agents"]["0.01"][split]
+        for name, k in (("minus_k1", 1), ("minus_best_fixed_k", best)):
+            assert paired[name]["k"] == k and paired[name]["mean"] == pytest.approx(
+                agent[split]["balanced_accuracy"] - fixed[k - 1]["balanced_accuracy"])
+            assert -1.0 <= paired[name]["ci95"][0] <= paired[name]["ci95"][1] <= 1.0
+    md = (tmp_path / "results.md").read_text()
+    assert "| fixed k = 4" in md and "paired" in md
     for figure in ("accuracy_vs_windows.png", "learning_curves.png"):
         assert (tmp_path / figure).stat().st_size > 1000
     with pytest.raises(ValueError, match=r"settings: unknown keys \['seed'\]"):

@@ -74,3 +74,23 @@ def test_the_bootstrap_interval_holds_the_figure_and_widens_with_fewer_episodes(
     # the half-width of a proportion over n episodes goes as 1 / sqrt(n): about 0.045 at 400, 0.09 at 100
     assert 0.03 < (narrow[1] - narrow[0]) / 2 < 0.06 and 0.06 < (wide[1] - wide[0]) / 2 < 0.12
     assert bootstrap_interval(declared, truth) == narrow  # a fixed seed
+
+
+def test_the_paired_interval_is_that_of_the_difference_on_the_same_resamplings():
+    rng = np.random.default_rng(4)
+    truth = rng.integers(0, 2, 400)
+    base = np.where(rng.random(400) < 0.7, truth, 1 - truth)
+    better = np.where((base != truth) & (rng.random(400) < 0.1), truth, base)  # fixes a tenth of base's errors
+    gain = balanced_accuracy(better, truth) - balanced_accuracy(base, truth)
+    low, high = bootstrap_interval(better, truth, baseline=base)
+    assert 0.0 <= low < gain < high  # never worse on any resampling, so the interval starts at 0 or above
+    alone = bootstrap_interval(base, truth)
+    assert high - low < (alone[1] - alone[0]) / 3  # the shared errors cancel: far narrower than either interval
+    assert bootstrap_interval(base, truth, baseline=base) == [0.0, 0.0]
+    # several runs on the same samples: the interval of their mean, which a single run repeated equals
+    assert bootstrap_interval(np.stack([base, base]), truth) == alone
+    pair = bootstrap_interval(np.stack([base, better]), truth, baseline=base)
+    assert low / 2 - 1e-12 <= pair[0] < pair[1] <= high / 2 + 1e-12
+    with pytest.raises(ValueError, match="one decision per sample"):
+        bootstrap_interval(base[:10], truth)
+

@@ -68,11 +68,24 @@ def auc(scores: np.ndarray, positive: np.ndarray) -> float | None:
     return float((ranks[positive].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
 
 
-def bootstrap_interval(declared: np.ndarray, truth: np.ndarray, draws: int = 1000) -> list[float]:
+def bootstrap_interval(declared: np.ndarray, truth: np.ndarray, draws: int = 1000,
+                       baseline: np.ndarray | None = None) -> list[float]:
     """The 95 % percentile interval of the ``balanced_accuracy`` of ``declared`` over ``draws`` resamplings of
     the samples (with replacement, a fixed seed): how much the figure owes to which samples a split happened
-    to hold."""
+    to hold.
+
+    ``declared`` (samples,) or (runs, samples): several runs' decisions on the same samples (seeds of an
+    agent) give the interval of their mean. ``baseline`` (samples,): another rule's decisions on the same
+    samples; the interval is then that of the difference, declared's minus baseline's, both on each
+    resampling, which a paired comparison needs: two rules that err on the same hard samples differ by much
+    less than either interval's width.
+    """
+    declared, truth = np.atleast_2d(declared), np.asarray(truth)
+    if declared.shape[1] != truth.size or (baseline is not None and np.shape(baseline) != truth.shape):
+        raise ValueError(f"declared {declared.shape} and baseline {np.shape(baseline)} must hold one decision per "
+                         f"sample of truth {truth.shape}")
     rng = np.random.default_rng(0)
     picks = rng.integers(0, truth.size, size=(draws, truth.size))
-    values = [balanced_accuracy(declared[i], truth[i]) for i in picks]
+    values = [np.mean([balanced_accuracy(run[i], truth[i]) for run in declared])
+              - (0.0 if baseline is None else balanced_accuracy(baseline[i], truth[i])) for i in picks]
     return [float(v) for v in np.percentile(values, [2.5, 97.5])]

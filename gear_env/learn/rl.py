@@ -11,7 +11,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from gear_env.learn.metrics import balanced_accuracy
 
-__all__ = ["ALGOS", "LearningCurve", "evaluate_agent", "make_agent"]
+__all__ = ["ALGOS", "LearningCurve", "episode_scores", "evaluate_agent", "make_agent", "play_episodes"]
 
 
 ALGOS = ("ppo", "dqn", "recurrent_ppo")
@@ -54,12 +54,26 @@ class LearningCurve(BaseCallback):
 
 
 def evaluate_agent(model, env: gym.Env, episodes: int | str, seed: int) -> dict[str, Any]:
-    """Accuracy and balanced accuracy of the final decisions, mean reward and mean windows used.
+    """``episode_scores`` of the episodes ``play_episodes`` plays."""
+    return episode_scores(play_episodes(model, env, episodes, seed))
+
+
+def episode_scores(played: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Accuracy and balanced accuracy of the final decisions, mean reward and mean windows used, of the
+    episodes ``play_episodes`` played."""
+    declared, truths = played["declared"], played["truth"]
+    return {"episodes": int(truths.size), "accuracy": float(np.mean(declared == truths)),
+            "balanced_accuracy": balanced_accuracy(declared, truths), "mean_reward": float(np.mean(played["reward"])),
+            "mean_windows": float(np.mean(played["windows"]))}
+
+
+def play_episodes(model, env: gym.Env, episodes: int | str, seed: int) -> dict[str, np.ndarray]:
+    """Each episode's true class, declared class (-1: ended without a decision), total reward and windows used,
+    the policy acting deterministically.
 
     ``episodes``: how many to draw (with ``seed``), or ``"all"``: in replay mode, every stored episode once,
-    in order (``reset(options={"episode": i})``), the episodes a fixed rule is scored on. An episode ended
-    without a decision counts as wrong. A recurrent policy gets its state back each step and a fresh one at
-    each episode's start (other policies ignore both).
+    in order (``reset(options={"episode": i})``), the episodes a fixed rule is scored on. A recurrent policy
+    gets its state back each step and a fresh one at each episode's start (other policies ignore both).
     """
     if episodes == "all":
         replay = env.unwrapped.diagnosis.replay
@@ -85,7 +99,5 @@ def evaluate_agent(model, env: gym.Env, episodes: int | str, seed: int) -> dict[
         declared.append(info.get("declared", -1))
         rewards.append(total)
         windows.append(int(info.get("windows_used", 1)))
-    truths, declared = np.array(truths), np.array(declared)
-    return {"episodes": len(resets), "accuracy": float(np.mean(declared == truths)),
-            "balanced_accuracy": balanced_accuracy(declared, truths), "mean_reward": float(np.mean(rewards)),
-            "mean_windows": float(np.mean(windows))}
+    return {"truth": np.array(truths), "declared": np.array(declared), "reward": np.array(rewards),
+            "windows": np.array(windows)}
