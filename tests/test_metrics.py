@@ -91,6 +91,8 @@ def test_the_paired_interval_is_that_of_the_difference_on_the_same_resamplings()
     assert bootstrap_interval(np.stack([base, base]), truth) == alone
     pair = bootstrap_interval(np.stack([base, better]), truth, baseline=base)
     assert low / 2 - 1e-12 <= pair[0] < pair[1] <= high / 2 + 1e-12
-    with pytest.raises(ValueError, match="one decision per sample"):
+    with pytest.raises(ValueError, match=r"declared of shape \(10,\) must hold one decision per sample of truth"):
         bootstrap_interval(base[:10], truth)
+    with pytest.raises(ValueError, match=r"baseline of shape \(10,\) must hold one decision per sample of truth"):
+        bootstrap_interval(base, truth, baseline=base[:10])
 

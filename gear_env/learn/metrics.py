@@ -81,9 +81,10 @@ def bootstrap_interval(declared: np.ndarray, truth: np.ndarray, draws: int = 100
     less than either interval's width.
     """
     declared, truth = np.atleast_2d(declared), np.asarray(truth)
-    if declared.shape[1] != truth.size or (baseline is not None and np.shape(baseline) != truth.shape):
-        raise ValueError(f"declared {declared.shape} and baseline {np.shape(baseline)} must hold one decision per "
-                         f"sample of truth {truth.shape}")
+    for name, given in (("declared", declared[0]), ("baseline", baseline)):
+        if given is not None and np.shape(given) != truth.shape:
+            raise ValueError(f"{name} of shape {np.shape(given)} must hold one decision per sample of truth "
+                             f"{truth.shape}")
     rng = np.random.default_rng(0)
     picks = rng.integers(0, truth.size, size=(draws, truth.size))
     values = [np.mean([balanced_accuracy(run[i], truth[i]) for run in declared])
