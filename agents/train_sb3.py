@@ -45,8 +45,9 @@ class Args:
     """GearActiveDiagnosis-v0: the budget"""
     timesteps: int = 4096
     """environment steps to train for"""
-    eval_episodes: int = 200
-    """episodes of the final evaluation"""
+    eval_episodes: str = "200"
+    """episodes of the final evaluation, drawn at random; all (with --dataset): every stored episode of --eval-split
+    once, in order, as the benchmarks score their agents"""
     seed: int = 0
     """seeds the env and the agent"""
     out: str = ""
@@ -68,14 +69,30 @@ def make_env(args: Args, split: str | None = None) -> gym.Env:
     return gym.make(f"gear_env:{args.env}", **kwargs)
 
 
+def eval_episodes(args: Args) -> int | str:
+    """``--eval-episodes`` as ``evaluate_agent`` takes it, refused before any training if it cannot be met."""
+    if args.eval_episodes == "all":
+        if not args.dataset:
+            raise ValueError("--eval-episodes all scores every stored episode of --eval-split: give --dataset too")
+        return "all"
+    try:
+        episodes = int(args.eval_episodes)
+    except ValueError:
+        episodes = 0
+    if episodes < 1:
+        raise ValueError(f"--eval-episodes = {args.eval_episodes!r} must be an int >= 1 or 'all'")
+    return episodes
+
+
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(Args, argv, __doc__)
+    episodes = eval_episodes(args)
     env = make_env(args)
     out = Path(args.out or f"results/agents/{args.env}-{args.algo}-{args.observation}")
     model = make_agent(env, args.algo, args.seed, tensorboard_log=str(out / "tensorboard"))
     model.learn(total_timesteps=args.timesteps)
     result = {"args": dataclasses.asdict(args),
-              "evaluation": evaluate_agent(model, make_env(args, args.eval_split), args.eval_episodes, args.seed + 1)}
+              "evaluation": evaluate_agent(model, make_env(args, args.eval_split), episodes, args.seed + 1)}
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "model.zip")
     (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -262,9 +262,15 @@ def test_the_agent_script_trains_a_recurrent_agent_on_the_posterior(tiny, tmp_pa
     main = runpy.run_path(str(script), run_name="agents")["main"]
     result = main(["--env", "GearActiveDiagnosis-v0", "--algo", "recurrent_ppo", "--observation", "posterior",
                    "--classifier", str(tiny / "classifier"), "--dataset", str(tiny / "episodes"), "--max-windows", "4",
-                   "--timesteps", "128", "--eval-episodes", "8", "--out", str(tmp_path / "rppo")])
+                   "--timesteps", "128", "--eval-episodes", "all", "--out", str(tmp_path / "rppo")])
+    # every stored episode of the test split once (it holds 8)
     assert result["evaluation"]["episodes"] == 8 and 1.0 <= result["evaluation"]["mean_windows"] <= 4.0
     assert (tmp_path / "rppo" / "model.zip").is_file()
+    for bad, message in ((["--eval-episodes", "many"], r"--eval-episodes = 'many' must be an int >= 1 or 'all'"),
+                         (["--eval-episodes", "0"], r"--eval-episodes = '0' must be"),
+                         (["--eval-episodes", "all"], r"--eval-episodes all .* give --dataset too")):
+        with pytest.raises(ValueError, match=message):  # refused before any training
+            main(bad + ["--out", str(tmp_path / "x")])
     with pytest.raises(ValueError, match=r"--classifier applies to GearActiveDiagnosis-v0"):
         main(["--classifier", str(tiny / "classifier"), "--out", str(tmp_path / "x")])
     import subprocess
