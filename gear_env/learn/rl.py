@@ -60,7 +60,7 @@ def evaluate_agent(model, env: gym.Env, episodes: int | str, seed: int) -> dict[
 
 def episode_scores(played: dict[str, np.ndarray]) -> dict[str, Any]:
     """Accuracy and balanced accuracy of the final decisions, mean reward and mean windows used, of the
-    episodes ``play_episodes`` played."""
+    episodes ``play_episodes`` played; an episode ended without a decision (-1) counts as wrong."""
     declared, truths = played["declared"], played["truth"]
     return {"episodes": int(truths.size), "accuracy": float(np.mean(declared == truths)),
             "balanced_accuracy": balanced_accuracy(declared, truths), "mean_reward": float(np.mean(played["reward"])),
