@@ -88,11 +88,12 @@ def main(argv: list[str] | None = None) -> dict:
     args = parse_args(Args, argv, __doc__)
     episodes = eval_episodes(args)
     env = make_env(args)
+    evaluation_env = make_env(args, args.eval_split)  # made before training, so a bad --eval-split is refused at once
     out = Path(args.out or f"results/agents/{args.env}-{args.algo}-{args.observation}")
     model = make_agent(env, args.algo, args.seed, tensorboard_log=str(out / "tensorboard"))
     model.learn(total_timesteps=args.timesteps)
     result = {"args": dataclasses.asdict(args),
-              "evaluation": evaluate_agent(model, make_env(args, args.eval_split), episodes, args.seed + 1)}
+              "evaluation": evaluate_agent(model, evaluation_env, episodes, args.seed + 1)}
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "model.zip")
     (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")

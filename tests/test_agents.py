@@ -143,6 +143,10 @@ def test_sb3_agents_train_evaluate_and_save(easy_signals, tmp_path):
                                       "--max-windows", "2", "--timesteps", "300", "--eval-episodes", "10",
                                       "--out", str(tmp_path / "dqn")])
     assert 1.0 <= active["evaluation"]["mean_windows"] <= 2.0
+    with pytest.raises(ValueError, match=r"split = 'tset' is not in the dataset"):
+        run_script("train_sb3", ["--dataset", str(easy_signals), "--eval-split", "tset",
+                                 "--out", str(tmp_path / "bad")])
+    assert not (tmp_path / "bad" / "tensorboard").exists()  # refused before any training
 
 
 @pytest.fixture(scope="module")
