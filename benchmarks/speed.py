@@ -11,8 +11,10 @@ relative error [%] of the estimate
 - against the raw simulated speed,
 
 leaving out 0.1 s (about 1 / B) at both ends, and the time the estimate takes per second of signal. The
-target is 0.2 % against the reference. Each realistic draw is listed with its load frequency: a load faster
-than B moves the speed where the estimate does not claim to follow it, and its mesh lines smear.
+target is 0.2 % against the reference. Each realistic draw is listed with its load frequency (a load faster
+than B moves the speed where the estimate does not claim to follow it, and its mesh lines smear) and the
+number of mesh harmonics that reach ``STRONG_CONTRAST`` along the track: below 2, the estimate is ``weak``,
+and the last lines compare the errors of weak tracks and the others.
 
 Run:  python benchmarks/speed.py [--draws N] [--seed S]
 """
@@ -27,7 +29,7 @@ import time
 import numpy as np
 
 from gear_env import RandomLoad, SawtoothLoad, Scenario, ScenarioSampler, Sensor, simulate
-from gear_env.features.speed import band_limited, estimate_speed
+from gear_env.features.speed import STRONG_CONTRAST, band_limited, estimate_speed
 from gear_env.physics.loads import DiggingLoad
 from gear_env.scenario import SolverSettings
 
@@ -55,10 +57,11 @@ def rms_percent(estimate: np.ndarray, reference: np.ndarray) -> float:
 
 
 def measure(scenario: Scenario) -> dict[str, float]:
-    """Errors against the reference and the raw speed [%] and seconds per second of signal.
+    """Errors against the reference and the raw speed [%], seconds per second of signal, and the harmonics
+    at ``STRONG_CONTRAST`` or more.
 
     A signal whose mesh lines the estimator finds no better than noise is refused (``ValueError``): its
-    errors are then NaN, and the table says so.
+    errors are then NaN, its harmonics 0, and the table says so.
     """
     response = simulate(scenario)
     start = time.perf_counter()
@@ -67,12 +70,15 @@ def measure(scenario: Scenario) -> dict[str, float]:
                              speed_range_rpm=SPEED_RANGE_RPM)
     except ValueError as refused:
         print(f"refused: {refused}")
-        return {"reference": math.nan, "raw": math.nan, "time": (time.perf_counter() - start) / scenario.duration_s}
+        return {"reference": math.nan, "raw": math.nan, "time": (time.perf_counter() - start) / scenario.duration_s,
+                "strong": 0, "weak": True}
     seconds = time.perf_counter() - start
     return {
         "reference": rms_percent(est.speed_rpm, band_limited(response.speed_rpm, FS, est.bandwidth_Hz)),
         "raw": rms_percent(est.speed_rpm, response.speed_rpm),
         "time": seconds / scenario.duration_s,
+        "strong": int(np.sum(est.contrast >= STRONG_CONTRAST)),
+        "weak": est.weak,
     }
 
 
@@ -100,25 +106,40 @@ def main() -> None:
           f"{bandwidth:.2f} Hz, 1 s at {FS:g} Hz, 10 dB SNR; RMS errors [%] without {MARGIN_S:g} s at each end; "
           f"target {TARGET_PERCENT:g} % against the reference")
     print()
-    print(f"{'load':<10}{'task':<26}{'vs reference %':>16}{'vs raw %':>10}{'s per s':>9}")
+    # "weak": yes or no for a clean signal; for a realistic family, how many of its (not refused) draws.
+    print(f"{'load':<10}{'task':<26}{'vs reference %':>16}{'vs raw %':>10}{'s per s':>9}{'weak':>6}")
     for name, m in clean.items():
-        print(f"{name:<10}{'clean (seed 1)':<26}{m['reference']:>16.3f}{m['raw']:>10.3f}{m['time']:>9.3f}")
+        print(f"{name:<10}{'clean (seed 1)':<26}{m['reference']:>16.3f}{m['raw']:>10.3f}{m['time']:>9.3f}"
+              f"{'yes' if m['weak'] else 'no':>6}")
     for family, rows in draws.items():
         # A refused draw (NaN) counts as the worst.
         ref, raw = (np.nan_to_num([m[k] for _, m in rows], nan=np.inf) for k in ("reference", "raw"))
         task = f"realistic, median of {ref.size}"
+        weak = sum(m["weak"] and math.isfinite(m["reference"]) for _, m in rows)
         print(f"{family:<10}{task:<26}{np.median(ref):>16.3f}{np.median(raw):>10.3f}"
-              f"{np.median([m['time'] for _, m in rows]):>9.3f}   {int(np.sum(ref < TARGET_PERCENT))} of {ref.size} "
-              f"within target")
+              f"{np.median([m['time'] for _, m in rows]):>9.3f}{weak:>6}   "
+              f"{int(np.sum(ref < TARGET_PERCENT))} of {ref.size} within target")
     print()
     print("realistic draws")
-    print(f"{'load':<10}{'draw':>5}{'load Hz':>9}{'fault':>15}{'vs reference %':>16}{'vs raw %':>10}")
+    print(f"{'load':<10}{'draw':>5}{'load Hz':>9}{'fault':>15}{'vs reference %':>16}{'vs raw %':>10}"
+          f"{'strong':>8}")
     for family, rows in draws.items():
         for i, (s, m) in enumerate(rows):
             fault = type(s.fault).__name__ if s.fault else "-"
             frequency = s.load.characteristic_frequency_Hz
             flag = "  faster than B" if frequency is not None and frequency > bandwidth else ""
-            print(f"{family:<10}{i:>5}{frequency:>9.2f}{fault:>15}{m['reference']:>16.3f}{m['raw']:>10.3f}{flag}")
+            print(f"{family:<10}{i:>5}{frequency:>9.2f}{fault:>15}{m['reference']:>16.3f}{m['raw']:>10.3f}"
+                  f"{m['strong']:>8}{flag}")
+    print()
+    print(f"realistic draws by track (weak: fewer than 2 harmonics at contrast >= {STRONG_CONTRAST:g}; refused "
+          "ones apart)")
+    every = [m for rows in draws.values() for _, m in rows]
+    for label, group in (("weak", [m for m in every if m["weak"] and math.isfinite(m["reference"])]),
+                         ("not weak", [m for m in every if not m["weak"]])):
+        errors = np.array([m["reference"] for m in group])
+        span = f", vs reference {errors.min():.3f}-{errors.max():.3f} %" if errors.size else ""
+        print(f"{label:<10}{errors.size:>3} draws, {int(np.sum(errors < TARGET_PERCENT))} within target{span}")
+    print(f"{'refused':<10}{sum(not math.isfinite(m['reference']) for m in every):>3} draws")
 
 
 if __name__ == "__main__":

@@ -82,7 +82,8 @@ Speed
     without a tachometer"), and its pulses drive the feature. The estimate
     follows a speed that changes slowly against the shaft; under load drops
     or fluctuations faster than its band it errs by percent, so a tachometer
-    is better wherever there is one.
+    is better wherever there is one. A weak track (fewer than two mesh
+    harmonics stand out along it, ``SpeedEstimate.weak``) is noted.
 
 Channels and the decision
     Each channel is diagnosed on its own (the models take one channel). A
@@ -442,13 +443,19 @@ def _pulses(x: np.ndarray, p: Plan, shaft_speed: float | np.ndarray | None,
             raise ValueError(f"--shaft-speed is needed: the model's {p.kind!r} feature is in the angle domain; give "
                              "the pinion shaft speed in rpm, a tachometer file of pulse times [s], or "
                              "--speed-range LOW,HIGH [rpm] to estimate it from the vibration")
-        from gear_env.features.speed import estimate_speed
+        from gear_env.features.speed import STRONG_CONTRAST, estimate_speed
 
         estimate = estimate_speed(x[:, 0], fs, mesh_order=p.mesh_order, speed_range_rpm=speed_range_rpm)
         tacho = check_shaft_speed(estimate.tacho_times_s(), "the estimated speed's pulses")
         notes.append(f"no tachometer: the speed estimated from the vibration of the first channel, "
                      f"{estimate.speed_rpm.min():.0f}-{estimate.speed_rpm.max():.0f} rpm "
                      f"(band {estimate.bandwidth_Hz:.3g} Hz)")
+        if estimate.weak:
+            strong = int(np.sum(estimate.contrast >= STRONG_CONTRAST))
+            notes.append(f"the estimated speed is a weak track: {strong} mesh harmonic(s) reach a contrast of "
+                         f"{STRONG_CONTRAST:g} along it, fewer than 2 (best: {estimate.contrast.max():.2f}); "
+                         "on simulated realistic gearboxes every such track erred by 0.7 % or more: give --shaft-speed "
+                         "if you can")
     elif rpm is not None:
         tacho = np.arange(0.0, duration, 60.0 / rpm)
     else:

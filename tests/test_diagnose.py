@@ -292,13 +292,24 @@ def test_the_speed_is_asked_for_only_when_needed_and_always_checked(models, rec,
     a = _cli(capsys, *record, "--shaft-speed", files / "tacho.csv", "--model", models["order"], "--json")[1]
     b = _cli(capsys, *record, "--shaft-speed", tmp_path / "tacho.npy", "--model", models["order"], "--json")[1]
     assert json.loads(a)["probabilities"] == pytest.approx(json.loads(b)["probabilities"], abs=1e-9)
-    # No tachometer: the speed estimated from the vibration within --speed-range; the same verdict as with the
-    # true pulses to within what the estimate's error (0.2-0.3 % here) moves the order spectrum.
+    # No tachometer: the speed estimated from the vibration within --speed-range. This record is a hard one:
+    # the broken tooth's impacts ring the structure's modes once per revolution, one harmonic alone stands out
+    # (contrasts 10.05, then 0.99) and the estimate errs by 5.7 % RMS against the constant 1322.9 rpm, so the
+    # output says the track is weak. The 1-epoch model's probability moves by less than 0.05 all the same.
     code, out, err = _cli(capsys, *record, "--speed-range", "1200,1500", "--model", models["order"], "--json")
     assert code == 0, err
     estimated = json.loads(out)
     assert any("no tachometer: the speed estimated from the vibration" in n for n in estimated["notes"])
+    assert any("the estimated speed is a weak track: 1 mesh harmonic(s) reach a contrast of 3 along it, fewer "
+               "than 2 (best: 10.05)" in n for n in estimated["notes"]), estimated["notes"]
     assert estimated["faulty_probability"] == pytest.approx(json.loads(a)["faulty_probability"], abs=0.05)
+    # Eight clean harmonics of a speed within the range: a track that is not weak, and no such note.
+    t = np.arange(rec.acceleration.shape[1]) / FS
+    angle = 22.0 * t + 0.1 * np.sin(2.0 * np.pi * 2.0 * t)
+    harmonics = sum(np.cos(2.0 * np.pi * 20 * k * angle) / k for k in range(1, 9))
+    strong = diagnose(harmonics, fs_Hz=FS, teeth=(20, 40), speed_range_rpm=(1200.0, 1500.0),
+                      model_dir=models["order"])
+    assert any("no tachometer" in n for n in strong["notes"]) and not any("weak" in n for n in strong["notes"])
     for bad, message in (("1500,1200", "--speed-range = '1500,1200' must be LOW,HIGH in rpm with 0 < LOW < HIGH"),
                          ("fast", "--speed-range = 'fast' must be LOW,HIGH")):
         code, _, err = _cli(capsys, *record, "--speed-range", bad, "--model", models["order"])

@@ -5,7 +5,7 @@ import pytest
 
 from gear_env import RandomLoad, Scenario, Sensor, simulate
 from gear_env.features import OrderSpectrum
-from gear_env.features.speed import MIN_CONTRAST, band_limited, estimate_speed
+from gear_env.features.speed import MIN_CONTRAST, STRONG_CONTRAST, band_limited, estimate_speed
 from gear_env.scenario import SolverSettings
 
 FS = 20000.0
@@ -69,6 +69,22 @@ def test_simulated_speed_within_the_measured_error(response):
     # margin covers other platforms' roundoff in the simulator and the FFTs.
     assert rms_percent(est.speed_rpm, band_limited(response.speed_rpm, FS, est.bandwidth_Hz)) < 0.3
     assert est.contrast.max() > MIN_CONTRAST
+    assert not est.weak  # measured contrasts 21.1, 6.8, 6.6, 4.4, ...
+
+
+def test_a_track_that_one_harmonic_alone_holds_is_weak():
+    t, _, angle, x = synthetic("sine", 1.0, 0)
+    many = estimate_speed(x, FS, mesh_order=Z, speed_range_rpm=RANGE)
+    # Eight harmonics at 10 dB: measured contrasts 7.7, 6.4, 5.8, 4.8, 3.8, 3.0, 2.5, 1.9.
+    assert not many.weak and np.sum(many.contrast >= STRONG_CONTRAST) >= 4
+    rng = np.random.default_rng(0)
+    one = np.cos(2.0 * np.pi * 3 * Z * angle)
+    one += rng.standard_normal(t.size) * np.sqrt(np.mean(one**2) / 10.0)
+    est = estimate_speed(one, FS, mesh_order=Z, speed_range_rpm=RANGE)
+    # One harmonic, order 3 Z, at 10 dB: measured 3.2 for it, at most 0.4 for every other. It is found (above
+    # MIN_CONTRAST), and weak: no second harmonic confirms it.
+    assert est.contrast.max() > MIN_CONTRAST and np.sum(est.contrast >= 1.0) == 1
+    assert est.weak
 
 
 def test_synthetic_tachometer_puts_the_mesh_line_at_its_order(response):

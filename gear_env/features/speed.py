@@ -95,7 +95,7 @@ from scipy.interpolate import make_interp_spline
 from gear_env.features.base import as_signals, butter_sos, check_fs, check_positive_int
 from gear_env.physics.params import check_range
 
-__all__ = ["MIN_CONTRAST", "MIN_REVOLUTIONS", "SpeedEstimate", "band_limited", "estimate_speed"]
+__all__ = ["MIN_CONTRAST", "MIN_REVOLUTIONS", "STRONG_CONTRAST", "SpeedEstimate", "band_limited", "estimate_speed"]
 
 MIN_REVOLUTIONS = 4
 """Revolutions at the lowest speed of the range that a signal must hold, or 24 / mesh_order where that is
@@ -107,6 +107,16 @@ MIN_CONTRAST = 1.75
 The track follows the peaks of whatever it is given, so pure white noise reaches 0.6-1.5 (0.2-2 s, 40
 draws); simulated gearboxes at 10 dB SNR reach 2 to 54, but for the clean gearbox under the 15 Hz sawtooth
 (1.8), whose mesh lines the signal barely holds: a contrast below about 3 is a weak track."""
+
+STRONG_CONTRAST = 3.0
+"""Contrast that at least two mesh harmonics must reach along the track for it not to be weak
+(``SpeedEstimate.weak``).
+
+A single harmonic at 10 dB SNR reaches 3.2 and leaves the others below 0.5; eight of amplitudes 1 / k give a
+best of 7.7-18 and a second best of 6.4-13 (``tests/test_speed.py``'s signals). On 72 realistic
+draws of ``benchmarks/speed.py`` (seeds 2024 and 7), every track whose second-best harmonic stayed below 3
+(12 of them, and the clean gearbox under the 15 Hz sawtooth) erred by 0.7-9.5 %, while 43 of the 59 others
+(one more was refused) were within 0.2 % (docs/features.md, "Speed without a tachometer")."""
 
 _TOP_FRACTION_OF_FS = 0.45  # harmonics above this fraction of fs lie near the anti-alias filter's edge
 _FRAME_MESH_PERIODS = 8  # STFT frame: 8 periods of the lowest mesh frequency
@@ -133,6 +143,17 @@ class SpeedEstimate:
     bandwidth_Hz: float
     orders: np.ndarray
     contrast: np.ndarray
+
+    @property
+    def weak(self) -> bool:
+        """Whether fewer than two mesh harmonics reach ``STRONG_CONTRAST`` along the track.
+
+        One harmonic cannot confirm what it tracks: a mode that rings at a fixed frequency, a fixed line, or
+        a harmonic smeared by a load faster than the band passes for it. A weak track is not refused (a single
+        clean harmonic may well be right), but every such track of the realistic task's simulated draws erred by
+        0.7 % or more (see ``STRONG_CONTRAST``): trust a tachometer over it.
+        """
+        return int(np.sum(self.contrast >= STRONG_CONTRAST)) < 2
 
     def angle_rev(self) -> np.ndarray:
         """(n,) the shaft angle [rev] integrated from the estimated speed (trapezoid), 0 at the first sample."""
