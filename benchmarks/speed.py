@@ -61,7 +61,7 @@ def measure(scenario: Scenario) -> dict[str, float]:
     at ``STRONG_CONTRAST`` or more.
 
     A signal whose mesh lines the estimator finds no better than noise is refused (``ValueError``): its
-    errors are then NaN, its harmonics 0, and the table says so.
+    errors are then NaN, its harmonics 0, ``weak`` None, and the table says so.
     """
     response = simulate(scenario)
     start = time.perf_counter()
@@ -71,13 +71,13 @@ def measure(scenario: Scenario) -> dict[str, float]:
     except ValueError as refused:
         print(f"refused: {refused}")
         return {"reference": math.nan, "raw": math.nan, "time": (time.perf_counter() - start) / scenario.duration_s,
-                "strong": 0, "weak": True}
+                "strong": 0, "weak": None}
     seconds = time.perf_counter() - start
     return {
         "reference": rms_percent(est.speed_rpm, band_limited(response.speed_rpm, FS, est.bandwidth_Hz)),
         "raw": rms_percent(est.speed_rpm, response.speed_rpm),
         "time": seconds / scenario.duration_s,
-        "strong": int(np.sum(est.contrast >= STRONG_CONTRAST)),
+        "strong": est.strong_harmonics,
         "weak": est.weak,
     }
 
@@ -115,7 +115,7 @@ def main() -> None:
         # A refused draw (NaN) counts as the worst.
         ref, raw = (np.nan_to_num([m[k] for _, m in rows], nan=np.inf) for k in ("reference", "raw"))
         task = f"realistic, median of {ref.size}"
-        weak = sum(m["weak"] and math.isfinite(m["reference"]) for _, m in rows)
+        weak = sum(m["weak"] is True for _, m in rows)
         print(f"{family:<10}{task:<26}{np.median(ref):>16.3f}{np.median(raw):>10.3f}"
               f"{np.median([m['time'] for _, m in rows]):>9.3f}{weak:>6}   "
               f"{int(np.sum(ref < TARGET_PERCENT))} of {ref.size} within target")
@@ -134,12 +134,12 @@ def main() -> None:
     print(f"realistic draws by track (weak: fewer than 2 harmonics at contrast >= {STRONG_CONTRAST:g}; refused "
           "ones apart)")
     every = [m for rows in draws.values() for _, m in rows]
-    for label, group in (("weak", [m for m in every if m["weak"] and math.isfinite(m["reference"])]),
-                         ("not weak", [m for m in every if not m["weak"]])):
+    for label, group in (("weak", [m for m in every if m["weak"] is True]),
+                         ("not weak", [m for m in every if m["weak"] is False])):
         errors = np.array([m["reference"] for m in group])
         span = f", vs reference {errors.min():.3f}-{errors.max():.3f} %" if errors.size else ""
         print(f"{label:<10}{errors.size:>3} draws, {int(np.sum(errors < TARGET_PERCENT))} within target{span}")
-    print(f"{'refused':<10}{sum(not math.isfinite(m['reference']) for m in every):>3} draws")
+    print(f"{'refused':<10}{sum(m['weak'] is None for m in every):>3} draws")
 
 
 if __name__ == "__main__":

@@ -451,11 +451,10 @@ def _pulses(x: np.ndarray, p: Plan, shaft_speed: float | np.ndarray | None,
                      f"{estimate.speed_rpm.min():.0f}-{estimate.speed_rpm.max():.0f} rpm "
                      f"(band {estimate.bandwidth_Hz:.3g} Hz)")
         if estimate.weak:
-            strong = int(np.sum(estimate.contrast >= STRONG_CONTRAST))
-            notes.append(f"the estimated speed is a weak track: {strong} mesh harmonic(s) reach a contrast of "
-                         f"{STRONG_CONTRAST:g} along it, fewer than 2 (best: {estimate.contrast.max():.2f}); "
-                         "on simulated realistic gearboxes every such track erred by 0.7 % or more: give --shaft-speed "
-                         "if you can")
+            notes.append(f"the estimated speed is a weak track: {estimate.strong_harmonics} mesh harmonic(s) reach a "
+                         f"contrast of {STRONG_CONTRAST:g} along it, fewer than 2 (best: "
+                         f"{estimate.contrast.max():.2f}); on simulated realistic gearboxes every such track erred by "
+                         "0.7 % or more: give --shaft-speed if you can")
     elif rpm is not None:
         tacho = np.arange(0.0, duration, 60.0 / rpm)
     else:

@@ -76,7 +76,7 @@ def test_a_track_that_one_harmonic_alone_holds_is_weak():
     t, _, angle, x = synthetic("sine", 1.0, 0)
     many = estimate_speed(x, FS, mesh_order=Z, speed_range_rpm=RANGE)
     # Eight harmonics at 10 dB: measured contrasts 7.7, 6.4, 5.8, 4.8, 3.8, 3.0, 2.5, 1.9.
-    assert not many.weak and np.sum(many.contrast >= STRONG_CONTRAST) >= 4
+    assert not many.weak and many.strong_harmonics == np.sum(many.contrast >= STRONG_CONTRAST) >= 4
     rng = np.random.default_rng(0)
     one = np.cos(2.0 * np.pi * 3 * Z * angle)
     one += rng.standard_normal(t.size) * np.sqrt(np.mean(one**2) / 10.0)
@@ -84,7 +84,7 @@ def test_a_track_that_one_harmonic_alone_holds_is_weak():
     # One harmonic, order 3 Z, at 10 dB: measured 3.2 for it, at most 0.4 for every other. It is found (above
     # MIN_CONTRAST), and weak: no second harmonic confirms it.
     assert est.contrast.max() > MIN_CONTRAST and np.sum(est.contrast >= 1.0) == 1
-    assert est.weak
+    assert est.weak and est.strong_harmonics == 1
 
 
 def test_synthetic_tachometer_puts_the_mesh_line_at_its_order(response):

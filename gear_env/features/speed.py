@@ -145,6 +145,11 @@ class SpeedEstimate:
     contrast: np.ndarray
 
     @property
+    def strong_harmonics(self) -> int:
+        """How many mesh harmonics reach ``STRONG_CONTRAST`` along the track."""
+        return int(np.sum(self.contrast >= STRONG_CONTRAST))
+
+    @property
     def weak(self) -> bool:
         """Whether fewer than two mesh harmonics reach ``STRONG_CONTRAST`` along the track.
 
@@ -153,7 +158,7 @@ class SpeedEstimate:
         clean harmonic may well be right), but every such track of the realistic task's simulated draws erred by
         0.7 % or more (see ``STRONG_CONTRAST``): trust a tachometer over it.
         """
-        return int(np.sum(self.contrast >= STRONG_CONTRAST)) < 2
+        return self.strong_harmonics < 2
 
     def angle_rev(self) -> np.ndarray:
         """(n,) the shaft angle [rev] integrated from the estimated speed (trapezoid), 0 at the first sample."""
