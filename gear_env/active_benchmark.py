@@ -71,9 +71,14 @@ def fixed_k(log_odds: np.ndarray, truth: np.ndarray, k: int, threshold: float,
     windows, (episodes, windows); with ``k1``, fixed k = 1's decisions on the same episodes, also
     ``minus_k1``, the ``paired_difference``: what the k - 1 more windows gain."""
     declared = decide_k(log_odds, k, threshold)
-    return {"k": k, "threshold": threshold, "balanced_accuracy": balanced_accuracy(declared, truth),
-            "ci95": bootstrap_interval(declared, truth), "false_alarm_rate": float(np.mean(declared[truth == 0] == 1)),
-            **({} if k1 is None else {"minus_k1": paired_difference(declared, truth, k1)})}
+    return {"k": k, "threshold": threshold,
+            **_scores(declared, truth, k1, false_alarm_rate=float(np.mean(declared[truth == 0] == 1)))}
+
+
+def _scores(declared: np.ndarray, truth: np.ndarray, k1: np.ndarray | None, **more: float) -> dict[str, Any]:
+    """A rule's balanced accuracy, its ``bootstrap_interval``, ``more`` and, with ``k1``, its ``minus_k1``."""
+    return {"balanced_accuracy": balanced_accuracy(declared, truth), "ci95": bootstrap_interval(declared, truth),
+            **more, **({} if k1 is None else {"minus_k1": paired_difference(declared, truth, k1)})}
 
 
 def paired_difference(declared: np.ndarray, truth: np.ndarray, baseline: np.ndarray) -> dict[str, Any]:
@@ -109,8 +114,7 @@ def sequential_test(log_odds: np.ndarray, truth: np.ndarray, threshold: float, b
     stop = np.argmax(out, axis=1)
     declared = (sums[np.arange(len(sums)), stop] > 0).astype(int)
     return {"bound": bound, "threshold": threshold, "mean_windows": float(np.mean(stop + 1)),
-            "balanced_accuracy": balanced_accuracy(declared, truth), "ci95": bootstrap_interval(declared, truth),
-            **({} if k1 is None else {"minus_k1": paired_difference(declared, truth, k1)})}
+            **_scores(declared, truth, k1)}
 
 
 def _build(recipe: Path, out: Path, workers: int | None) -> None:
