@@ -217,6 +217,17 @@ def _benchmark_active(args: argparse.Namespace) -> int:
     return 0
 
 
+def _benchmark_baseline(args: argparse.Namespace) -> int:
+    from gear_env.baseline_benchmark import markdown, run_baseline_benchmark
+
+    _out_folder(args.out)
+    result = run_baseline_benchmark(args.out, recipe=args.recipe, workers=args.workers)
+    print(markdown(result))
+    print(f"dataset {result['build_s']:.0f} s, models {result['fit_s']:.0f} s; results.json, results.md and "
+          f"baseline.png in {args.out}")
+    return 0
+
+
 def _diagnose(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -261,8 +272,16 @@ def _diagnose(args: argparse.Namespace) -> int:
         if speed is not None:
             raise ValueError("--speed-range estimates the speed when there is no --shaft-speed; give one of the two")
     record = read_record(args.signal, channels=None if keys == ["all"] else keys)
+    history = None
+    if args.baseline is not None:
+        files = [f for arg in args.baseline for f in (sorted(p for p in Path(arg).iterdir() if p.is_file())
+                                                      if Path(arg).is_dir() else [Path(arg)])]
+        if not files:
+            raise ValueError(f"--baseline {' '.join(args.baseline)} holds no file: give healthy records of this "
+                             "machine")
+        history = [read_record(f, what="--baseline", channels=None if keys == ["all"] else keys) for f in files]
     result = diagnose(record, fs_Hz=args.fs, teeth=teeth, shaft_speed=speed, model_dir=args.model,
-                      threshold=args.threshold, speed_range_rpm=speed_range)
+                      threshold=args.threshold, speed_range_rpm=speed_range, baseline=history)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -274,6 +293,12 @@ def _diagnose(args: argparse.Namespace) -> int:
     if len(result["channels"]) > 1:
         each = ", ".join(f"{name} {c['faulty_probability']:.3f}" for name, c in result["channels"].items())
         print(f"  channels: {each} (P(faulty); fused by the mean log-odds)")
+    if "baseline" in result:
+        b = result["baseline"]
+        each = ", ".join(f"{name} {c['novelty']:.2f} {'>' if c['alarm'] else '<='} {c['threshold']:.2f}"
+                         for name, c in b["channels"].items())
+        print(f"against its baseline: {b['diagnosis']} (median novelty against the alarm threshold: {each}; "
+              f"{b['windows']} baseline windows from {b['records']} record(s))")
     for note in result["notes"]:
         print(f"  note: {note}")
     return 0
@@ -363,6 +388,9 @@ def main(argv: list[str] | None = None) -> int:
                       "(default: the first)")
     diag.add_argument("--threshold", type=float, default=0.5,
                       help="decide faulty when P(faulty) >= this (default: %(default)s)")
+    diag.add_argument("--baseline", nargs="+", default=None, metavar="HEALTHY",
+                      help="healthy records of the same machine (files, or folders of them): the record is also "
+                      "scored against them (novelty on the model's feature, alarm at their own 95th percentile)")
     diag.add_argument("--json", action="store_true",
                       help="print JSON: the decision, per-channel results and per-window probabilities")
     diag.set_defaults(func=_diagnose)
@@ -391,6 +419,19 @@ def main(argv: list[str] | None = None) -> int:
     active.add_argument("--out", default="results/active", help="output folder (default: %(default)s)")
     active.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
     active.set_defaults(func=_benchmark_active)
+    baseline = sub.add_parser(
+        "benchmark-baseline", help="the baseline benchmark: diagnosis against each machine's own healthy history, "
+        "beside diagnosis without it", formatter_class=raw,
+        description="Build (or reuse) a dataset of machines with a history (recipe machines-quick: 8 healthy "
+        "baseline windows and 8 later windows per machine), then score on unseen machines: trees on the window "
+        "alone, trees on the window with its machine's baseline, the machine's own novelty score (fitted on its "
+        "baseline only) and a population novelty score; in distribution, on unseen loads, unseen gearboxes and "
+        "the confound, for wear, and on loads outside the baseline's range.",
+        epilog="example:\n  gear-env benchmark-baseline --out results/baseline")
+    baseline.add_argument("--out", default="results/baseline", help="output folder (default: %(default)s)")
+    baseline.add_argument("--recipe", default=None, help="a recipe of machines (default: machines-quick)")
+    baseline.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
+    baseline.set_defaults(func=_benchmark_baseline)
     data = sub.add_parser("dataset", help="build datasets from recipes and inspect them",
                           description="Datasets: build a recipe into a Zarr store, or describe a built one.")
     dsub = data.add_subparsers(dest="dataset_command", required=True)

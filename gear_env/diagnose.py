@@ -483,7 +483,8 @@ def _check_length(samples: int, n: int, fs: float, window_s: float) -> None:
 def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Sequence[int],
              model_dir: str | Path, shaft_speed: float | np.ndarray | None = None,
              channels: Sequence[str] | None = None, threshold: float = 0.5,
-             speed_range_rpm: tuple[float, float] | None = None) -> dict[str, Any]:
+             speed_range_rpm: tuple[float, float] | None = None,
+             baseline: Sequence[Record] | None = None) -> dict[str, Any]:
     """Diagnose a record: per-window, per-channel and fused class probabilities, and the decision.
 
     Args:
@@ -497,13 +498,17 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
         threshold: "faulty" when P(faulty) >= threshold.
         speed_range_rpm: (low, high) of the pinion's speed [rpm]: without ``shaft_speed``, an order-domain model
             has the speed estimated from the vibration within it (module docstring).
+        baseline: healthy records of the same machine (``Record``s at the record's rate, with its channels):
+            the record is also scored against them by ``learn.baseline``'s novelty score on the model's
+            feature (``baseline_novelty``); an order-domain model estimates each one's speed from its
+            vibration (within ``speed_range_rpm`` where given).
 
     Returns:
         A JSON-ready dict: ``diagnosis``, ``probability`` (of that class), ``faulty_probability``,
         ``threshold``, ``probabilities`` (fused), ``windows``, ``window_s``, ``channels`` (name ->
         ``diagnosis``, ``probability``, ``faulty_probability``, ``probabilities``, ``windows``: a list of
         ``start_s`` and ``probabilities``), ``fusion``, ``feature``, ``sample_rate_Hz``, ``feature_rate_Hz``,
-        ``notes`` (what was adapted).
+        ``notes`` (what was adapted); with a baseline also ``baseline`` (``baseline_novelty``).
 
     Raises:
         ValueError: a bad argument (named), a record that cannot be made equivalent to the training data, or
@@ -586,10 +591,54 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
         fused /= fused.sum()
     if not np.all(np.isfinite(fused)):
         raise ValueError(f"the fused probabilities are not finite ({fused.tolist()}): no diagnosis")
-    return _decision(fused, classes, thr) | {
+    against = {} if baseline is None else {"baseline": baseline_novelty(
+        values, names, baseline, fs, p, scale, speed_range_rpm)}
+    return against | _decision(fused, classes, thr) | {
         "threshold": thr, "windows": int(len(starts)), "window_s": float(window_s),
         "channels": per_channel, "fusion": _FUSION if len(names) > 1 else "one channel",
         "feature": p.kind, "sample_rate_Hz": fs, "feature_rate_Hz": p.feature_fs_Hz, "notes": notes}
+
+
+def baseline_novelty(values: np.ndarray, names: list[str], baseline: Sequence[Record], fs_Hz: float, p: Plan,
+                     scale: str, speed_range_rpm: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The record's windows (``values``: windows, channels, *feature shape) against a machine's healthy records.
+
+    Per channel, a ``learn.baseline.Reference`` of the baseline records' windows (the same feature, made the
+    same way, in log scale) gives each window's novelty score, and the alarm threshold is the 95th percentile
+    of the baseline windows' leave-one-out scores. A channel alarms when the median of its windows' scores
+    exceeds its threshold; the record is ``"novel"`` when any channel alarms, else ``"like its baseline"``.
+    """
+    from gear_env.learn.baseline import MIN_BASELINE, Reference, alarm_threshold, log_scale
+
+    if not baseline:
+        raise ValueError("--baseline names no record: give healthy records of this machine (files or a folder)")
+    parts = []
+    for record in baseline:
+        where = f"--baseline {record.path}"
+        if record.sample_rate_Hz is None:
+            raise ValueError(f"{where} carries no sampling rate: its rate must be checked against the record's")
+        if not math.isclose(record.sample_rate_Hz, fs_Hz, rel_tol=1e-9):
+            raise ValueError(f"{where} is sampled at {record.sample_rate_Hz:g} Hz, the record at {fs_Hz:g} Hz: a "
+                             "baseline is of the same machine and acquisition, at the record's rate")
+        missing = [n for n in names if n not in record.names]
+        if missing:
+            raise ValueError(f"{where} lacks the channel(s) {missing}; it has {list(record.names)}")
+        data = record.data[:, [list(record.names).index(n) for n in names]]
+        parts.append(window_features(data, p, None, speed_range_rpm)[0])
+    history = np.concatenate(parts)
+    if len(history) <= MIN_BASELINE:
+        raise ValueError(f"--baseline: the {len(baseline)} record(s) hold {len(history)} window(s) of the model's "
+                         f"feature; a baseline needs at least {MIN_BASELINE + 1} (more or longer healthy records)")
+    channels = {}
+    for c, name in enumerate(names):
+        b = log_scale(history[:, c], scale)
+        score = Reference.fit(b).novelty(log_scale(values[:, c], scale))
+        limit = alarm_threshold(b)
+        channels[name] = {"novelty": float(np.median(score)), "threshold": limit,
+                          "alarm": bool(np.median(score) > limit), "windows": score.tolist()}
+    return {"diagnosis": "novel" if any(c["alarm"] for c in channels.values()) else "like its baseline",
+            "records": len(baseline), "windows": int(len(history)), "method": "Mahalanobis novelty, Ledoit-Wolf "
+            "covariance (gear_env.learn.baseline)", "channels": channels}
 
 
 def _flat_extremes(x: np.ndarray) -> int:

@@ -48,10 +48,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 
+from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.faults import FAULT_KINDS, LOCAL_FAULT_KINDS, ToothBreakage, ToothCrack, ToothSpall, Wear
 from gear_env.physics.loads import (
     LOAD_KINDS,
@@ -67,11 +68,12 @@ from gear_env.physics.loads import (
 )
 from gear_env.physics.motor import LoadSide, motor_torque_from_load
 from gear_env.physics.params import Transmission, check_range
+from gear_env.physics.sensor_path import SensorPath
 from gear_env.realism import REALISTIC_TRANSMISSION, Realism
 from gear_env.scenario import CHANNELS, Channel, MotorModel, Scenario, Sensor, SolverSettings
 from gear_env.serialize import Serializable
 
-__all__ = ["ScenarioSampler"]
+__all__ = ["Machine", "ScenarioSampler"]
 
 TorqueReference = Literal["absolute", "rated", "stage"]
 """How the sampler's torque fields read: in N m, per unit of the motor's rated torque, or per unit of the gear
@@ -79,6 +81,16 @@ stage's rated torque."""
 
 UNTIMED_FAMILIES = ("constant", "ramp")
 """Load families without a characteristic frequency: the frequency ranges do not filter them."""
+
+
+class Machine(NamedTuple):
+    """One gearbox as installed, as a sampler draws it (``ScenarioSampler.machine``): its gear stage, its
+    manufacturing errors and its sensor path (one per channel where there are several). Every window of one
+    machine shares them; its loads, fault, noise and seed are drawn per window."""
+
+    transmission: Transmission
+    errors: ManufacturingErrors | None
+    path: SensorPath | tuple[SensorPath, ...]
 
 
 @dataclass(frozen=True)
@@ -252,10 +264,21 @@ class ScenarioSampler(Serializable):
             ranges = [piece for a, b in ranges for piece in ((a, min(b, lo)), (max(a, hi), b)) if piece[1] > piece[0]]
         return tuple(ranges)
 
-    def sample(self, rng: np.random.Generator) -> Scenario:
-        """One scenario drawn from ``rng``."""
+    def machine(self, seed: int) -> Machine:
+        """The machine of a seed: the realism's gear stage, errors and sensor path, drawn as ``sample`` draws
+        a scenario's from its seed (``Realism.stream``)."""
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**63:
+            raise ValueError(f"seed = {seed!r} must be an integer in [0, 2**63)")
+        return Machine(*self.realism.draw(Realism.stream(int(seed)), self.transmission, self.sample_rate_Hz,
+                                          len(self.channels)))
+
+    def sample(self, rng: np.random.Generator, machine: Machine | None = None) -> Scenario:
+        """One scenario drawn from ``rng``; on ``machine`` (``ScenarioSampler.machine``) where given, else on
+        the machine of its own seed. ``rng`` is drawn from the same way in both cases."""
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng = {rng!r} must be a numpy.random.Generator (np.random.default_rng(seed))")
+        if machine is not None and not isinstance(machine, Machine):
+            raise ValueError(f"machine = {machine!r} must be a Machine (ScenarioSampler.machine(seed))")
         if self.fixed_loads:
             load = self.fixed_loads[rng.integers(len(self.fixed_loads))]
         else:
@@ -263,8 +286,7 @@ class ScenarioSampler(Serializable):
         fault = self._fault(rng) if rng.random() < self.fault_probability else None
         snr = None if self.snr_dB_range is None else float(rng.uniform(*self.snr_dB_range))
         seed = int(rng.integers(2**63))
-        transmission, errors, path = self.realism.draw(Realism.stream(seed), self.transmission, self.sample_rate_Hz,
-                                                       len(self.channels))
+        transmission, errors, path = machine or self.machine(seed)
         return Scenario(
             transmission=transmission,
             load=load,

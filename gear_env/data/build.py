@@ -40,13 +40,23 @@ def compute_chunk(recipe_text: str, split: str, chunk: int) -> dict[str, np.ndar
     start = chunk * recipe.chunk_size
     count = min(recipe.chunk_size, spec.size - start)
     rng = np.random.default_rng(recipe.chunk_seed(split, chunk))
-    scenarios = [spec.sampler.sample(rng) for _ in range(count)]
+    if recipe.machines is None:
+        scenarios = [spec.sampler.sample(rng) for _ in range(count)]
+        history = {"machine": -1, "baseline": False}
+        extra = [history] * count
+    else:  # one chunk, one machine: its healthy history first, then its later windows
+        machine = spec.sampler.machine(int(rng.integers(2**63)))
+        k = recipe.machines.baseline_windows
+        scenarios = ([spec.baseline_sampler.sample(rng, machine) for _ in range(k)]
+                     + [spec.sampler.sample(rng, machine) for _ in range(count - k)])
+        extra = [{"machine": chunk, "baseline": i < k} for i in range(count)]
     responses = simulate_batch(scenarios)
     signals = np.stack([r.acceleration for r in responses])
     visible = detectability_dB(scenarios, responses)
     out: dict[str, np.ndarray | list] = {
         "scenario": [s.to_json(indent=None) for s in scenarios],
-        "labels": [s.labels | {"detectability_dB": float(d)} for s, d in zip(scenarios, visible, strict=True)],
+        "labels": [s.labels | {"detectability_dB": float(d)} | e
+                   for s, d, e in zip(scenarios, visible, extra, strict=True)],
     }
     if recipe.store_signals:
         out["signals"] = signals.astype(np.float32)

@@ -108,14 +108,17 @@ class GearDataset:
         target: ``"faulty"`` (0/1: a local tooth fault), ``"worn"`` (0/1: distributed wear), ``"fault_type"``
             (index in ``FAULT_CLASSES``), or ``"severity"`` (float).
         transform, target_transform: applied to the float32 tensor and the target.
+        baseline: k > 0 (a dataset of machines): items are the later windows, each served with the first k
+            baseline windows of its machine.
 
     Items are ``(x, y)``: ``x`` a float32 tensor (channels, *shape), ``y`` an int64
-    (or float32 for severity) tensor. Reading opens the store lazily, so the
+    (or float32 for severity) tensor; with ``baseline = k``, ``((x, b), y)`` with ``b`` the (k, channels,
+    *shape) baseline windows (``transform`` applied to each). Reading opens the store lazily, so the
     dataset can be sent to ``DataLoader`` worker processes.
     """
 
     def __init__(self, path: str | Path, split: str = "train", feature: str = "swvd", target: str = "faulty",
-                 transform: Callable | None = None, target_transform: Callable | None = None):
+                 transform: Callable | None = None, target_transform: Callable | None = None, baseline: int = 0):
         if target not in ("faulty", "worn", "fault_type", "severity"):
             raise ValueError(f"target = {target!r} must be 'faulty', 'worn', 'fault_type' or 'severity'")
         split_data = DatasetSplit(path, split)
@@ -124,6 +127,20 @@ class GearDataset:
         else:
             split_data.signals  # noqa: B018 - raises if absent
         labels = split_data.labels()
+        if isinstance(baseline, bool) or not isinstance(baseline, int) or baseline < 0:
+            raise ValueError(f"baseline = {baseline!r} must be an integer >= 0")
+        self.rows = np.arange(len(split_data))
+        self.history: np.ndarray | None = None
+        if baseline:
+            machines = split_data.store.manifest.get("machines")
+            if machines is None or baseline > machines["baseline_windows"]:
+                have = "no machines" if machines is None else f"{machines['baseline_windows']} per machine"
+                raise ValueError(f"baseline = {baseline} needs a dataset of machines with at least that many "
+                                 f"baseline windows per machine; {path} has {have}")
+            self.rows = np.flatnonzero(~labels["baseline"])
+            self.history = np.stack([np.flatnonzero((labels["machine"] == labels["machine"][i])
+                                                    & labels["baseline"])[:baseline] for i in self.rows])
+            labels = {k: v[self.rows] for k, v in labels.items()}
         if target == "fault_type":
             self.targets = np.array([FAULT_CLASSES.index(t) for t in labels["fault_type"]], dtype=np.int64)
         elif target in ("faulty", "worn"):
@@ -154,13 +171,19 @@ class GearDataset:
         if not -len(self) <= i < len(self):
             raise IndexError(f"index {i} is out of range for {len(self)} samples")
         i %= len(self)
-        x = torch.from_numpy(np.array(self._chunk(i), dtype=np.float32))
         y = torch.as_tensor(self.targets[i])
-        if self.transform is not None:
-            x = self.transform(x)
         if self.target_transform is not None:
             y = self.target_transform(y)
-        return x, y
+        x = self._tensor(int(self.rows[i]))
+        if self.history is None:
+            return x, y
+        return (x, torch.stack([self._tensor(int(j)) for j in self.history[i]])), y
+
+    def _tensor(self, row: int):
+        import torch
+
+        x = torch.from_numpy(np.array(self._chunk(row), dtype=np.float32))
+        return x if self.transform is None else self.transform(x)
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()

@@ -35,6 +35,21 @@ A recipe is a TOML file (``datasets/*.toml``)::
     kind = "swvd"            # one of FEATURE_KINDS; the rest are the extractor's parameters
     n_freqs = 256
 
+A recipe of machines with a history (what condition monitoring has: a machine's own healthy records)
+has a ``[machines]`` table, and each split gives its number of ``machines`` instead of a ``size``::
+
+    [machines]
+    baseline_windows = 8     # healthy windows per machine: its history
+    windows = 8              # later windows per machine, healthy or faulty (the sampler's faults)
+    baseline_sampler = { mean_torque_Nm = [0.5, 0.75] }   # the history's loads (load fields only)
+
+    [splits.train]
+    machines = 48
+
+Each machine (one drawn gear stage, errors and sensor path: ``ScenarioSampler.machine``) is one chunk:
+its baseline windows first (healthy, from the sampler with ``baseline_sampler``'s fields), then its later
+windows; the labels ``machine`` (its index in the split) and ``baseline`` tell them apart.
+
 Every error names the file and the key.
 """
 
@@ -67,7 +82,8 @@ from gear_env.physics.rating import Rating
 from gear_env.sampler import ScenarioSampler
 from gear_env.serialize import from_dict, to_dict
 
-__all__ = ["ANGLE_KINDS", "FEATURE_KINDS", "Recipe", "RecipeError", "Split", "load_recipe", "parse_recipe"]
+__all__ = ["ANGLE_KINDS", "BASELINE_FIELDS", "FEATURE_KINDS", "Machines", "Recipe", "RecipeError", "Split",
+           "load_recipe", "parse_recipe"]
 
 FEATURE_KINDS: dict[str, type] = {
     "spectrum": Spectrum,
@@ -85,7 +101,13 @@ FEATURE_KINDS: dict[str, type] = {
 ANGLE_KINDS = tuple(kind for kind, cls in FEATURE_KINDS.items() if cls in ANGLE_EXTRACTORS)
 """Kinds computed from the tachometer (angle domain); the others get ``fs_Hz`` from the sampler."""
 
-_TOP_KEYS = ("name", "description", "seed", "chunk_size", "store_signals", "sampler", "splits", "features")
+_TOP_KEYS = ("name", "description", "seed", "chunk_size", "store_signals", "machines", "sampler", "splits",
+             "features")
+
+BASELINE_FIELDS = ("load_families", "fixed_loads", "frequency_ranges_Hz", "excluded_frequency_ranges_Hz",
+                   "mean_torque_Nm", "amplitude_fraction", "min_torque_Nm", "max_peak_Nm", "snr_dB_range")
+"""Sampler fields a machine's history may set apart from its later windows: how it was loaded and heard,
+never the machine itself (stage, errors, path, sensor) nor its faults (a history is healthy)."""
 
 
 class RecipeError(ValueError):
@@ -93,11 +115,26 @@ class RecipeError(ValueError):
 
 
 @dataclass(frozen=True)
+class Machines:
+    """The ``[machines]`` table: windows per machine."""
+
+    baseline_windows: int
+    windows: int
+
+    @property
+    def per_machine(self) -> int:
+        return self.baseline_windows + self.windows
+
+
+@dataclass(frozen=True)
 class Split:
-    """One split: how many samples, drawn from which sampler."""
+    """One split: how many samples, drawn from which sampler; in a recipe of machines, how many machines and
+    the sampler of their healthy history (``baseline_sampler``: no faults, the history's loads)."""
 
     size: int
     sampler: ScenarioSampler
+    machines: int = 0
+    baseline_sampler: ScenarioSampler | None = None
 
 
 @dataclass(frozen=True)
@@ -107,8 +144,9 @@ class Recipe:
     Attributes:
         name, description: free text.
         seed: root of every chunk's seed (``chunk_seed``).
-        chunk_size: samples per chunk.
+        chunk_size: samples per chunk (a recipe of machines: one machine's windows).
         store_signals: whether the raw signals are stored.
+        machines: the ``[machines]`` table, None for a recipe of independent windows.
         splits: split name -> ``Split``, in file order.
         features: feature name -> extractor (time-domain ones built with the
             sampler's sampling rate; angle-domain ones take the tachometer).
@@ -126,6 +164,7 @@ class Recipe:
     feature_params: dict[str, dict]
     text: str
     sha256: str
+    machines: Machines | None = None
 
     def chunks(self, split: str) -> int:
         """Number of chunks of a split (the last may be short)."""
@@ -180,22 +219,29 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
     seed = _typed(where, "seed", data["seed"], int)
     if seed < 0:
         raise RecipeError(f"{where}: seed = {seed} must be >= 0")
-    chunk_size = _typed(where, "chunk_size", data.get("chunk_size", 16), int)
+    machines, history = _machines(where, data)
+    if machines is not None and "chunk_size" in data:
+        raise RecipeError(f"{where}: chunk_size is set by [machines] (one machine's {machines.per_machine} windows "
+                          "per chunk); remove it")
+    chunk_size = machines.per_machine if machines else _typed(where, "chunk_size", data.get("chunk_size", 16), int)
     if chunk_size < 1:
         raise RecipeError(f"{where}: chunk_size = {chunk_size} must be >= 1")
     store_signals = _typed(where, "store_signals", data.get("store_signals", False), bool)
     base = _with_preset(where, _with_rig(where, "sampler", _typed(where, "sampler", data.get("sampler", {}), dict)))
+    count = "machines" if machines else "size"
     splits = {}
     for split, spec in _typed(where, "splits", data["splits"], dict).items():
         spec = _typed(where, f"splits.{split}", spec, dict)
         for key in spec:
-            if key not in ("size", "sampler"):
-                raise RecipeError(f"{where}: unknown key 'splits.{split}.{key}'; allowed: size, sampler")
-        if "size" not in spec:
-            raise RecipeError(f"{where}: missing key 'splits.{split}.size'")
-        size = _typed(where, f"splits.{split}.size", spec["size"], int)
+            if key not in (count, "sampler"):
+                other = f" (a recipe {'with' if machines else 'without'} [machines] counts its splits in {count})"
+                raise RecipeError(f"{where}: unknown key 'splits.{split}.{key}'; allowed: {count}, sampler"
+                                  + (other if key in ("size", "machines") else ""))
+        if count not in spec:
+            raise RecipeError(f"{where}: missing key 'splits.{split}.{count}'")
+        size = _typed(where, f"splits.{split}.{count}", spec[count], int)
         if size < 1:
-            raise RecipeError(f"{where}: splits.{split}.size = {size} must be >= 1")
+            raise RecipeError(f"{where}: splits.{split}.{count} = {size} must be >= 1")
         overrides = _with_rig(where, f"splits.{split}.sampler",
                               _typed(where, f"splits.{split}.sampler", spec.get("sampler", {}), dict))
         key = f"splits.{split}.sampler" if overrides else "sampler"
@@ -203,7 +249,16 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
             sampler = from_dict(ScenarioSampler, base | overrides, "ScenarioSampler")
         except ValueError as err:
             raise RecipeError(f"{where}: [{key}] {err}") from None
-        splits[split] = Split(size=size, sampler=sampler)
+        if machines is None:
+            splits[split] = Split(size=size, sampler=sampler)
+            continue
+        try:
+            baseline = from_dict(ScenarioSampler, base | overrides | history | {"fault_probability": 0.0},
+                                 "ScenarioSampler")
+        except ValueError as err:
+            raise RecipeError(f"{where}: [machines.baseline_sampler] (split {split!r}) {err}") from None
+        splits[split] = Split(size=size * machines.per_machine, sampler=sampler, machines=size,
+                              baseline_sampler=baseline)
     if not splits:
         raise RecipeError(f"{where}: splits is empty: at least one split is needed")
     rates = {s.sampler.sample_rate_Hz for s in splits.values()}
@@ -247,7 +302,32 @@ def parse_recipe(text: str, where: str = "<recipe>") -> Recipe:
         raise RecipeError(f"{where}: features is empty and store_signals is false: nothing to store")
     return Recipe(name=name, description=description, seed=seed, chunk_size=chunk_size,
                   store_signals=store_signals, splits=splits, features=features, feature_params=params,
-                  text=text, sha256=hashlib.sha256(text.encode()).hexdigest())
+                  text=text, sha256=hashlib.sha256(text.encode()).hexdigest(), machines=machines)
+
+
+def _machines(where: str, data: dict) -> tuple[Machines | None, dict]:
+    """The ``[machines]`` table (None without one) and its baseline sampler's fields."""
+    if "machines" not in data:
+        return None, {}
+    spec = _typed(where, "machines", data["machines"], dict)
+    for key in spec:
+        if key not in ("baseline_windows", "windows", "baseline_sampler"):
+            raise RecipeError(f"{where}: unknown key 'machines.{key}'; allowed: baseline_windows, windows, "
+                              "baseline_sampler")
+    counts = {}
+    for key, low in (("baseline_windows", 2), ("windows", 1)):
+        if key not in spec:
+            raise RecipeError(f"{where}: missing key 'machines.{key}'")
+        counts[key] = _typed(where, f"machines.{key}", spec[key], int)
+        if counts[key] < low:
+            why = " (a history's spread needs two)" if low == 2 else ""
+            raise RecipeError(f"{where}: machines.{key} = {counts[key]} must be >= {low}{why}")
+    history = _typed(where, "machines.baseline_sampler", spec.get("baseline_sampler", {}), dict)
+    for key in history:
+        if key not in BASELINE_FIELDS:
+            raise RecipeError(f"{where}: machines.baseline_sampler.{key} cannot differ from the later windows' "
+                              f"(the machine and its faults are shared); allowed: {', '.join(BASELINE_FIELDS)}")
+    return Machines(**counts), history
 
 
 def slowest_speed_rpm(sampler: ScenarioSampler) -> float:

@@ -4,6 +4,7 @@ Layout (``DIR`` is the store)::
 
     DIR/zarr.json                        root attrs["manifest"]: package version, recipe text and
                                          sha256, seed, feature parameters, shapes, creation time,
+                                         windows per machine (a recipe of machines, else null),
                                          complete (true only when every chunk is written)
     DIR/axes/<feature>/<axis>            coordinate values of each feature axis (shared by splits)
     DIR/<split>/features/<feature>       float32 (n, channels, *shape), chunks of chunk_size samples
@@ -67,9 +68,12 @@ LABEL_FIELDS: dict[str, Any] = {
     "pink_snr_dB": np.float64,  # NaN: no pink noise
     "mains_Hz": np.float64,  # NaN: no mains lines
     "spike_rate_Hz": np.float64,
+    "machine": np.int32,  # -1: a recipe of independent windows
+    "baseline": bool,
 }
-"""The labels table: one array per field of ``Scenario.labels``, and the fault's ``detectability_dB``
-(``gear_env.detectability``)."""
+"""The labels table: one array per field of ``Scenario.labels``, the fault's ``detectability_dB``
+(``gear_env.detectability``), and in a recipe of machines the window's ``machine`` (its index in the split)
+and whether it belongs to that machine's healthy ``baseline``."""
 
 
 def tacho_capacity(sampler) -> int:
@@ -212,6 +216,8 @@ class Store:
             "recipe_sha256": recipe.sha256,
             "seed": recipe.seed,
             "chunk_size": cs,
+            "machines": None if recipe.machines is None else {"baseline_windows": recipe.machines.baseline_windows,
+                                                              "windows": recipe.machines.windows},
             "splits": {name: s.size for name, s in recipe.splits.items()},
             "channels": list(sampler.channels),
             "sample_rate_Hz": sampler.sample_rate_Hz,

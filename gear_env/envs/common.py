@@ -13,9 +13,9 @@ from gymnasium import spaces
 
 from gear_env.data.read import FAULT_CLASSES, DatasetSplit
 from gear_env.envs.observation import OBSERVATION_KINDS, Observer
-from gear_env.sampler import ScenarioSampler
+from gear_env.sampler import Machine, ScenarioSampler
 from gear_env.scenario import Scenario
-from gear_env.serialize import from_dict
+from gear_env.serialize import from_dict, to_dict
 
 __all__ = ["Diagnosis", "base_info", "class_of", "default_costs", "fresh"]
 
@@ -57,11 +57,16 @@ class Diagnosis:
         sampler: a ``ScenarioSampler`` or a dict of its fields (default: 0.5 s windows, y1, all loads
             and local faults on the calibrated realistic task, the exact solver).
         dataset, split: replay episodes from a built dataset that stores signals instead of simulating.
+        baseline: k > 0: each episode's machine also shows k healthy windows of its own history (one
+            observation kind only); in replay mode the dataset must be one of machines.
+        baseline_sampler: ScenarioSampler fields of the history's windows (``data.recipe.BASELINE_FIELDS``:
+            its loads and noise); they are always healthy.
     """
 
     def __init__(self, observation: str | Sequence[str] | None = "swvd", classes: str = "binary",
                  costs: Sequence[Sequence[float]] | None = None, sampler: ScenarioSampler | dict | None = None,
-                 dataset: str | None = None, split: str = "train"):
+                 dataset: str | None = None, split: str = "train", baseline: int = 0,
+                 baseline_sampler: dict | None = None):
         kinds = [] if observation is None else [observation] if isinstance(observation, str) else list(observation)
         if observation is not None and (not kinds or len(set(kinds)) != len(kinds)):
             raise ValueError(f"observation = {observation!r} must be a kind or a non-empty list of distinct kinds "
@@ -91,12 +96,40 @@ class Diagnosis:
         channels = len(self.sampler.channels)
         teeth = self.sampler.transmission.gearbox.pinion_teeth
         self.observers = {kind: Observer(kind, fs, self.n, channels, mesh_order=teeth) for kind in kinds}
+        self.baseline, self.baseline_sampler = self._history(baseline, baseline_sampler)
         self.replay = None if dataset is None else _Replay(dataset, split, self)
+
+    def _history(self, k: int, fields_: dict | None) -> tuple[int, ScenarioSampler | None]:
+        from gear_env.data.recipe import BASELINE_FIELDS
+
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
+            raise ValueError(f"baseline = {k!r} must be an integer >= 0 (healthy windows of the machine's history)")
+        if fields_ is not None and not isinstance(fields_, dict):
+            raise ValueError(f"baseline_sampler = {fields_!r} must be a dict of ScenarioSampler fields")
+        if not k:
+            if fields_:
+                raise ValueError("baseline_sampler applies with baseline = k > 0 only")
+            return 0, None
+        if len(self.observers) != 1:
+            raise ValueError(f"baseline = {k} needs one observation kind; got {list(self.observers) or None}")
+        unknown = sorted(set(fields_ or {}) - set(BASELINE_FIELDS))
+        if unknown:
+            raise ValueError(f"baseline_sampler: {unknown} cannot differ from the current window's (the machine is "
+                             f"shared); allowed: {', '.join(BASELINE_FIELDS)}")
+        history = to_dict(self.sampler) | (fields_ or {}) | {"fault_probability": 0.0}
+        return int(k), from_dict(ScenarioSampler, history, "baseline_sampler")
 
     @property
     def observation_space(self) -> spaces.Space:
         if len(self.observers) == 1:
-            return next(iter(self.observers.values())).space
+            space = next(iter(self.observers.values())).space
+            if not self.baseline:
+                return space
+            # Stacked along the first axis: k images are one image of k x its channels (SB3's CNNs take it),
+            # k vectors one vector.
+            history = spaces.Box(low=np.concatenate([space.low] * self.baseline),
+                                 high=np.concatenate([space.high] * self.baseline), dtype=space.dtype)
+            return spaces.Dict({"window": space, "baseline": history})
         return spaces.Dict({k: o.space for k, o in self.observers.items()})
 
     def observe(self, windows: np.ndarray, tachos: list[np.ndarray]) -> list[Any]:
@@ -105,6 +138,16 @@ class Diagnosis:
         if len(per_kind) == 1:
             return list(next(iter(per_kind.values())))
         return [{k: v[b] for k, v in per_kind.items()} for b in range(len(windows))]
+
+    def with_history(self, current: list[Any], history: list[Any]) -> list[Any]:
+        """Observations of B current windows beside their machines' B x k baseline observations (in order)."""
+        k = self.baseline
+        return [{"window": c, "baseline": np.concatenate(history[b * k:(b + 1) * k])} for b, c in enumerate(current)]
+
+    def histories(self, scenarios: list[Scenario], rngs: list[np.random.Generator]) -> list[Scenario]:
+        """k healthy scenarios of each scenario's machine, drawn from its generator."""
+        return [self.baseline_sampler.sample(rng, Machine(s.transmission, s.errors, s.sensor.path))
+                for s, rng in zip(scenarios, rngs, strict=True) for _ in range(self.baseline)]
 
     def reward(self, truth: int, action: int) -> float:
         return -float(self.costs[truth, action])
@@ -244,11 +287,16 @@ class _Replay:
             raise ValueError(f"dataset = {path!r} has {manifest['duration_s']} s at {manifest['sample_rate_Hz']} Hz; "
                              f"the env needs {diagnosis.window_s} s windows at {fs} Hz")
         signals = data.signals[:][..., : diagnosis.n].astype(np.float64)
-        scenarios = [data.scenario(i) for i in range(len(data))]
         tachos = [window_tacho(data.tacho(i), 0.0, diagnosis.n, fs) for i in range(len(data))]
-        self.observations = diagnosis.observe(signals, tachos)
-        self.scenarios = scenarios
-        self.windows = signals
+        observations = diagnosis.observe(signals, tachos)
+        served = np.arange(len(data))
+        if diagnosis.baseline:  # the later windows, each beside its machine's first k baseline windows
+            served, history = _histories(data, diagnosis.baseline, path, split)
+            observations = diagnosis.with_history([observations[i] for i in served],
+                                                  [observations[i] for i in history])
+        self.observations = observations
+        self.scenarios = [data.scenario(int(i)) for i in served]
+        self.windows = signals[served]
         self.diagnosis = diagnosis
         self._infos: dict[int, dict] = {}
 
@@ -261,6 +309,23 @@ class _Replay:
             self._infos[i] = base_info(self.diagnosis, self.scenarios[i])
         return {"scenario": self.scenarios[i], "observation": self.observations[i], "window": self.windows[i],
                 "info": self._infos[i]}
+
+
+def _histories(data: DatasetSplit, k: int, path: str, split: str) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the later windows of a split of machines, and of the first k baseline windows of each one's
+    machine, in order."""
+    machines = data.store.manifest.get("machines")
+    if machines is None:
+        raise ValueError(f"baseline = {k} in replay mode needs a dataset of machines; {path!r} was built from a "
+                         "recipe without a [machines] table")
+    if k > machines["baseline_windows"]:
+        raise ValueError(f"baseline = {k} exceeds the {machines['baseline_windows']} baseline windows per machine "
+                         f"of {path!r}")
+    labels = data.labels()
+    later = np.flatnonzero(~labels["baseline"])
+    first = {int(m): np.flatnonzero((labels["machine"] == m) & labels["baseline"])[:k]
+             for m in np.unique(labels["machine"])}
+    return later, np.concatenate([first[int(labels["machine"][i])] for i in later])
 
 
 def render_window(window: np.ndarray, fs_Hz: float, title: str) -> np.ndarray:

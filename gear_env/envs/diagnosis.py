@@ -33,11 +33,16 @@ def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | 
     if diag.replay is not None:
         return [diag.replay.episode(diag.replay_pick(options, rng), base_info) for rng in rngs]
     scenarios = diag.scenarios(options, rngs, diag.window_s)
-    responses = simulate_batch(scenarios)
+    history = diag.histories(scenarios, rngs) if diag.baseline else []
+    responses = simulate_batch(scenarios + history)  # one batch: the windows and their machines' histories
     windows = np.stack([r.acceleration[:, : diag.n] for r in responses])
     tachos = [window_tacho(r.tacho_times_s, 0.0, diag.n, diag.sampler.sample_rate_Hz) for r in responses]
+    observations = diag.observe(windows, tachos)
+    b = len(scenarios)
+    if diag.baseline:
+        observations = diag.with_history(observations[:b], observations[b:])
     return [{"scenario": s, "observation": o, "window": w, "info": base_info(diag, s)}
-            for s, o, w in zip(scenarios, diag.observe(windows, tachos), windows, strict=True)]
+            for s, o, w in zip(scenarios, observations, windows[:b], strict=True)]
 
 
 def _info(diag: Diagnosis, episode: dict[str, Any], action: int | None = None) -> dict[str, Any]:
@@ -101,6 +106,14 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
       (it must store signals); observations are computed once, at construction. Each reset draws
       one; `reset(options={"episode": i})` replays stored episode i instead (the only option replay
       takes), so that an agent can be scored on every episode once.
+    - `baseline`: k > 0 gives the machine's history: the observation is a `Dict` with `"window"` (the
+      current window's observation) and `"baseline"` (k healthy windows of the same machine: its gear
+      stage, errors and sensor path, at loads of its own, stacked along the first axis: an image of k times
+      the channels, or a vector k times as long). One observation
+      kind only. In replay mode the dataset must be one of machines (a `[machines]` recipe): episodes are
+      its later windows, each with its machine's first k stored baseline windows.
+    - `baseline_sampler`: sampler fields of the history's windows (their loads and noise; default the
+      sampler's); the history is always healthy.
     - `render_mode`: `"rgb_array"` (the window and its STFT) or `"human"`.
 
     ## Version History
@@ -114,9 +127,9 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
 
     def __init__(self, observation: str | list[str] = "swvd", classes: str = "binary", costs=None,
                  sampler: ScenarioSampler | dict | None = None, dataset: str | None = None, split: str = "train",
-                 render_mode: str | None = None):
+                 baseline: int = 0, baseline_sampler: dict | None = None, render_mode: str | None = None):
         check_render_mode(render_mode)
-        self.diagnosis = Diagnosis(observation, classes, costs, sampler, dataset, split)
+        self.diagnosis = Diagnosis(observation, classes, costs, sampler, dataset, split, baseline, baseline_sampler)
         self.observation_space = self.diagnosis.observation_space
         self.action_space = spaces.Discrete(len(self.diagnosis.classes))
         self.render_mode = render_mode

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from gear_env.data.read import DatasetSplit
+from gear_env.learn.baseline import log_scale
 from gear_env.learn.metrics import auc
 
 __all__ = ["DETECTABILITY_EDGES_DB", "SEPARABLE_BA", "balanced_accuracy", "bootstrap_scores", "check_dataset",
@@ -58,13 +59,9 @@ def _chosen(path: str | Path, split: DatasetSplit, features: list[str] | None) -
 
 def feature_matrix(split: DatasetSplit, names: list[str]) -> np.ndarray:
     """(n, d) float64: the named features of a split, flattened side by side (linear-scale ones as log10)."""
-    parts = []
-    for name in names:
-        x = np.asarray(split.feature(name)[:], dtype=np.float64).reshape(len(split), -1)
-        if split.store.manifest["features"][name]["params"].get("scale", "linear") != "dB":
-            x = np.log10(np.maximum(np.abs(x), 1e-30))
-        parts.append(x)
-    return np.concatenate(parts, axis=1)
+    features = split.store.manifest["features"]
+    return np.concatenate([log_scale(split.feature(name)[:], features[name]["params"].get("scale", "linear"))
+                           for name in names], axis=1)
 
 
 def _interval(values: np.ndarray) -> list[float]:
