@@ -86,7 +86,8 @@ def test_store_layout_manifest_and_chunking(quick_one_worker):
     # Every label field is stored; the detectability is NaN exactly where the window is healthy, and a faulty
     # window's is its paired simulation's, recomputed here from the stored scenario.
     labels = open_split(quick_one_worker, "train").labels()
-    assert set(labels) == set(LABEL_FIELDS) == set(sc.labels) | {"detectability_dB"}
+    assert set(labels) == set(LABEL_FIELDS) == set(sc.labels) | {"detectability_dB", "machine", "baseline"}
+    assert (labels["machine"] == -1).all() and not labels["baseline"].any()  # no machines in this recipe
     faulty = labels["faulty"] | labels["worn"]
     assert np.all(np.isnan(labels["detectability_dB"]) == ~faulty) and faulty.any() and (~faulty).any()
     train = open_split(quick_one_worker, "train")
@@ -281,7 +282,8 @@ def test_info_prints_sizes_balance_families_and_completeness(quick_one_worker, c
 def test_shipped_recipes_load_by_name_and_an_unknown_name_lists_them(capsys):
     assert load_recipe("quick").text == QUICK.read_text()  # datasets/ is the shipped recipes' folder
     with pytest.raises(RecipeError, match=r"recipe = 'quik' is neither a file nor a shipped recipe; shipped: "
-                                          r"\['active-episodes', 'active-windows', 'ood-load', 'ood-quick', 'paper', "
+                                          r"\['active-episodes', 'active-windows', 'machines-quick', 'ood-load', "
+                                          r"'ood-quick', 'paper', "
                                           r"'quick', 'rig-32-80', 'severity'\]"):
         load_recipe("quik")
     assert main(["dataset", "build", "quik", "--out", "unused"]) == 2
