@@ -14,13 +14,13 @@ import gear_env  # noqa: F401 - registers the envs
 from gear_env import Scenario
 from gear_env.data import GearDataset, build_dataset, open_split
 from gear_env.data.build import compute_chunk
+from gear_env.data.read import machine_windows
 from gear_env.data.recipe import RecipeError, parse_recipe
 from gear_env.learn.baseline import (
     MIN_BASELINE,
     Reference,
     alarm_threshold,
     leave_one_out_scores,
-    machine_windows,
     novelty_scores,
     relative_features,
 )
@@ -206,7 +206,7 @@ def test_the_env_with_a_baseline_passes_both_checkers_through_gym_make(machines)
                          ({"baseline_sampler": {"fault_kinds": ["crack"]}}, r"\['fault_kinds'\] cannot differ"),
                          ({"baseline": -1}, "baseline = -1 must be an integer >= 0"),
                          ({"dataset": str(machines), "baseline": 6, "sampler": None, "baseline_sampler": None},
-                          "exceeds the 5 baseline windows per machine")):
+                          "5 per machine")):
         with pytest.raises(ValueError, match=message):
             gym.make("GearDiagnosis-v0", **(kwargs | bad))
 

@@ -18,7 +18,7 @@ from gear_env.data.store import LABEL_FIELDS, Store
 from gear_env.physics.faults import FAULT_KINDS
 from gear_env.scenario import Scenario
 
-__all__ = ["FAULT_CLASSES", "DatasetSplit", "GearDataset", "open_split", "summary"]
+__all__ = ["FAULT_CLASSES", "DatasetSplit", "GearDataset", "machine_windows", "open_split", "summary"]
 
 FAULT_CLASSES = ("healthy", *FAULT_KINDS)
 """Class order of the ``fault_type`` target: healthy, crack, spall, breakage, wear."""
@@ -97,6 +97,20 @@ class DatasetSplit:
         """The full scenario of sample i."""
         return Scenario.from_json(str(self.group["scenario"][i]))
 
+    def histories(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(indices of the later windows of a split of machines, (later windows, k) indices of the first k
+        baseline windows of each one's machine); refused for a dataset without machines or fewer baseline
+        windows per machine than k."""
+        machines = self.store.manifest.get("machines")
+        if machines is None or k > machines["baseline_windows"]:
+            have = "no machines" if machines is None else f"{machines['baseline_windows']} per machine"
+            raise ValueError(f"baseline = {k} needs a dataset of machines with at least that many baseline windows "
+                             f"per machine; {self.store.path} has {have}")
+        labels = self.labels()
+        groups = machine_windows(labels)
+        later = np.concatenate([rows for _, rows in groups.values()])
+        return later, np.stack([groups[int(labels["machine"][i])][0][:k] for i in later])
+
 
 class GearDataset:
     """A torch ``Dataset`` of one feature and one target of a built split.
@@ -132,14 +146,7 @@ class GearDataset:
         self.rows = np.arange(len(split_data))
         self.history: np.ndarray | None = None
         if baseline:
-            machines = split_data.store.manifest.get("machines")
-            if machines is None or baseline > machines["baseline_windows"]:
-                have = "no machines" if machines is None else f"{machines['baseline_windows']} per machine"
-                raise ValueError(f"baseline = {baseline} needs a dataset of machines with at least that many "
-                                 f"baseline windows per machine; {path} has {have}")
-            self.rows = np.flatnonzero(~labels["baseline"])
-            self.history = np.stack([np.flatnonzero((labels["machine"] == labels["machine"][i])
-                                                    & labels["baseline"])[:baseline] for i in self.rows])
+            self.rows, self.history = split_data.histories(baseline)
             labels = {k: v[self.rows] for k, v in labels.items()}
         if target == "fault_type":
             self.targets = np.array([FAULT_CLASSES.index(t) for t in labels["fault_type"]], dtype=np.int64)
@@ -189,6 +196,25 @@ class GearDataset:
         state = self.__dict__.copy()
         state["_array"], state["_cache"] = None, None  # reopened in the worker
         return state
+
+
+def machine_windows(labels: dict[str, np.ndarray]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Machine index -> (indices of its baseline windows, indices of its later windows), from a split's
+    labels (``DatasetSplit.labels``); refused for a dataset without machines."""
+    machine, baseline = labels["machine"], labels["baseline"].astype(bool)
+    if (machine < 0).all():
+        raise ValueError("the dataset has no machines (label machine = -1): build a recipe with a [machines] "
+                         "table to have baseline windows")
+    out = {}
+    for m in np.unique(machine[machine >= 0]):
+        own = machine == m
+        b, later = np.flatnonzero(own & baseline), np.flatnonzero(own & ~baseline)
+        unhealthy = labels["faulty"][b] | labels["worn"][b]
+        if unhealthy.any():
+            raise ValueError(f"machine {int(m)}'s baseline holds {int(unhealthy.sum())} faulty or worn windows: a "
+                             "baseline must be healthy")
+        out[int(m)] = (b, later)
+    return out
 
 
 def open_split(path: str | Path, split: str) -> DatasetSplit:

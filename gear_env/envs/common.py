@@ -291,9 +291,9 @@ class _Replay:
         observations = diagnosis.observe(signals, tachos)
         served = np.arange(len(data))
         if diagnosis.baseline:  # the later windows, each beside its machine's first k baseline windows
-            served, history = _histories(data, diagnosis.baseline, path, split)
+            served, history = data.histories(diagnosis.baseline)
             observations = diagnosis.with_history([observations[i] for i in served],
-                                                  [observations[i] for i in history])
+                                                  [observations[i] for i in history.ravel()])
         self.observations = observations
         self.scenarios = [data.scenario(int(i)) for i in served]
         self.windows = signals[served]
@@ -309,23 +309,6 @@ class _Replay:
             self._infos[i] = base_info(self.diagnosis, self.scenarios[i])
         return {"scenario": self.scenarios[i], "observation": self.observations[i], "window": self.windows[i],
                 "info": self._infos[i]}
-
-
-def _histories(data: DatasetSplit, k: int, path: str, split: str) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the later windows of a split of machines, and of the first k baseline windows of each one's
-    machine, in order."""
-    machines = data.store.manifest.get("machines")
-    if machines is None:
-        raise ValueError(f"baseline = {k} in replay mode needs a dataset of machines; {path!r} was built from a "
-                         "recipe without a [machines] table")
-    if k > machines["baseline_windows"]:
-        raise ValueError(f"baseline = {k} exceeds the {machines['baseline_windows']} baseline windows per machine "
-                         f"of {path!r}")
-    labels = data.labels()
-    later = np.flatnonzero(~labels["baseline"])
-    first = {int(m): np.flatnonzero((labels["machine"] == m) & labels["baseline"])[:k]
-             for m in np.unique(labels["machine"])}
-    return later, np.concatenate([first[int(labels["machine"][i])] for i in later])
 
 
 def render_window(window: np.ndarray, fs_Hz: float, title: str) -> np.ndarray:

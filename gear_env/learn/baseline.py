@@ -32,8 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gear_env.data.read import machine_windows
+
 __all__ = ["ALARM_QUANTILE", "MIN_BASELINE", "Reference", "alarm_threshold", "leave_one_out_scores", "log_scale",
-           "machine_windows", "novelty_scores", "relative_features"]
+           "novelty_scores", "relative_features"]
 
 MIN_BASELINE = 4
 """Fewest baseline windows a reference is fitted on: its leave-one-out scale needs three others."""
@@ -151,31 +153,12 @@ def alarm_threshold(baseline: np.ndarray) -> float:
     return float(np.percentile(leave_one_out_scores(baseline), ALARM_QUANTILE))
 
 
-def machine_windows(labels: dict[str, np.ndarray]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """Machine index -> (indices of its baseline windows, indices of its later windows), from a split's
-    labels (``DatasetSplit.labels``); refused for a dataset without machines."""
-    machine, baseline = labels["machine"], labels["baseline"].astype(bool)
-    if (machine < 0).all():
-        raise ValueError("the dataset has no machines (label machine = -1): build a recipe with a [machines] "
-                         "table to have baseline windows")
-    out = {}
-    for m in np.unique(machine[machine >= 0]):
-        own = machine == m
-        b, later = np.flatnonzero(own & baseline), np.flatnonzero(own & ~baseline)
-        unhealthy = labels["faulty"][b] | labels["worn"][b]
-        if unhealthy.any():
-            raise ValueError(f"machine {int(m)}'s baseline holds {int(unhealthy.sum())} faulty or worn windows: a "
-                             "baseline must be healthy")
-        out[int(m)] = (b, later)
-    return out
-
-
 def relative_features(x: np.ndarray, labels: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """(indices of the later windows, (n, 3 d) features): each later window's features, their log-ratio to its
     machine's baseline mean and their z-score, side by side: the input of a baseline-aware classifier."""
     rows, parts = [], []
     for b, later in machine_windows(labels).values():
-        ref = Reference.fit(x[b])
+        ref = Reference.fit(x[b], leave_one_out=False)  # the scale is the novelty's alone
         parts.append(np.concatenate([x[later], ref.log_ratio(x[later]), ref.zscore(x[later])], axis=1))
         rows.append(later)
     return np.concatenate(rows), np.concatenate(parts)
