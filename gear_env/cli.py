@@ -269,8 +269,9 @@ def _diagnose(args: argparse.Namespace) -> int:
         if len(speed_range) != 2 or not 0 < speed_range[0] < speed_range[1] < float("inf"):
             raise ValueError(f"--speed-range = {args.speed_range!r} must be LOW,HIGH in rpm with 0 < LOW < HIGH "
                              "(e.g. 1200,1500)")
-        if speed is not None:
-            raise ValueError("--speed-range estimates the speed when there is no --shaft-speed; give one of the two")
+        if speed is not None and args.baseline is None:
+            raise ValueError("--speed-range estimates the speed when there is no --shaft-speed; give one of the two "
+                             "(with --baseline it serves the baseline records)")
     record = read_record(args.signal, channels=None if keys == ["all"] else keys)
     history = None
     if args.baseline is not None:
@@ -299,6 +300,8 @@ def _diagnose(args: argparse.Namespace) -> int:
                          for name, c in b["channels"].items())
         print(f"against its baseline: {b['diagnosis']} (median novelty against the alarm threshold: {each}; "
               f"{b['windows']} baseline windows from {b['records']} record(s))")
+        for note in b["notes"]:
+            print(f"  note: {note}")
     for note in result["notes"]:
         print(f"  note: {note}")
     return 0
@@ -390,7 +393,9 @@ def main(argv: list[str] | None = None) -> int:
                       help="decide faulty when P(faulty) >= this (default: %(default)s)")
     diag.add_argument("--baseline", nargs="+", default=None, metavar="HEALTHY",
                       help="healthy records of the same machine (files, or folders of them): the record is also "
-                      "scored against them (novelty on the model's feature, alarm at their own 95th percentile)")
+                      "scored against them (novelty on the model's feature, alarm at their own 95th percentile); "
+                      "read at --fs where a file carries no rate; an angle-domain model has their speed estimated "
+                      "within --speed-range")
     diag.add_argument("--json", action="store_true",
                       help="print JSON: the decision, per-channel results and per-window probabilities")
     diag.set_defaults(func=_diagnose)

@@ -498,7 +498,8 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
         threshold: "faulty" when P(faulty) >= threshold.
         speed_range_rpm: (low, high) of the pinion's speed [rpm]: without ``shaft_speed``, an order-domain model
             has the speed estimated from the vibration within it (module docstring).
-        baseline: healthy records of the same machine (``Record``s at the record's rate, with its channels):
+        baseline: healthy records of the same machine (``Record``s at the record's rate, with its channels;
+            one that carries no rate is read at the record's):
             the record is also scored against them by ``learn.baseline``'s novelty score on the model's
             feature (``baseline_novelty``); an order-domain model estimates each one's speed from its
             vibration (within ``speed_range_rpm`` where given).
@@ -551,13 +552,13 @@ def diagnose(x: np.ndarray | Record, *, fs_Hz: float | None = None, teeth: Seque
     p = plan(model_record, fs, z)
     if speed is not None and p.kind not in ANGLE_KINDS:
         notes.append(f"the shaft speed is not used by a {p.kind!r} model (frequency domain)")
-    if speed_range_rpm is not None and (speed is not None or p.kind not in ANGLE_KINDS):
+    if speed_range_rpm is not None and (speed is not None and baseline is None or p.kind not in ANGLE_KINDS):
         why = "a shaft speed is given" if speed is not None else f"a {p.kind!r} model needs no speed"
         notes.append(f"--speed-range is not used: {why}")
     if data.shape[0] < data.shape[1]:
         notes.append(f"the record has more channels ({data.shape[1]}) than samples ({data.shape[0]}): is it "
                      "stored as (channels, samples)? Records are (samples, channels)")
-    values, starts, window_s, more = window_features(data, p, speed, speed_range_rpm)
+    values, starts, window_s, more = window_features(data, p, speed, None if speed is not None else speed_range_rpm)
     notes += p.notes + more
     expected = tuple(model_record["config"]["input_shape"])
     if values.shape[2:] != expected[1:]:
@@ -607,24 +608,26 @@ def baseline_novelty(values: np.ndarray, names: list[str], baseline: Sequence[Re
     same way, in log scale) gives each window's novelty score, and the alarm threshold is the 95th percentile
     of the baseline windows' leave-one-out scores. A channel alarms when the median of its windows' scores
     exceeds its threshold; the record is ``"novel"`` when any channel alarms, else ``"like its baseline"``.
+    ``notes`` say what was adapted for each baseline record (its estimated speed).
     """
     from gear_env.learn.baseline import MIN_BASELINE, Reference, alarm_threshold, log_scale
 
     if not baseline:
         raise ValueError("--baseline names no record: give healthy records of this machine (files or a folder)")
-    parts = []
+    parts, notes = [], []
     for record in baseline:
         where = f"--baseline {record.path}"
-        if record.sample_rate_Hz is None:
-            raise ValueError(f"{where} carries no sampling rate: its rate must be checked against the record's")
-        if not math.isclose(record.sample_rate_Hz, fs_Hz, rel_tol=1e-9):
+        # A file without a rate of its own (a CSV of values) is read at the record's (--fs applies to both).
+        if record.sample_rate_Hz is not None and not math.isclose(record.sample_rate_Hz, fs_Hz, rel_tol=1e-9):
             raise ValueError(f"{where} is sampled at {record.sample_rate_Hz:g} Hz, the record at {fs_Hz:g} Hz: a "
                              "baseline is of the same machine and acquisition, at the record's rate")
         missing = [n for n in names if n not in record.names]
         if missing:
             raise ValueError(f"{where} lacks the channel(s) {missing}; it has {list(record.names)}")
         data = record.data[:, [list(record.names).index(n) for n in names]]
-        parts.append(window_features(data, p, None, speed_range_rpm)[0])
+        values_b, _, _, more = window_features(data, p, None, speed_range_rpm)
+        parts.append(values_b)
+        notes += [f"{where}: {note}" for note in more]
     history = np.concatenate(parts)
     if len(history) <= MIN_BASELINE:
         raise ValueError(f"--baseline: the {len(baseline)} record(s) hold {len(history)} window(s) of the model's "
@@ -638,7 +641,7 @@ def baseline_novelty(values: np.ndarray, names: list[str], baseline: Sequence[Re
                           "alarm": bool(np.median(score) > limit), "windows": score.tolist()}
     return {"diagnosis": "novel" if any(c["alarm"] for c in channels.values()) else "like its baseline",
             "records": len(baseline), "windows": int(len(history)), "method": "Mahalanobis novelty, Ledoit-Wolf "
-            "covariance (gear_env.learn.baseline)", "channels": channels}
+            "covariance (gear_env.learn.baseline)", "channels": channels, "notes": notes}
 
 
 def _flat_extremes(x: np.ndarray) -> int:

@@ -357,9 +357,15 @@ def test_the_readme_your_rig_workflow_runs_as_written(tmp_path):
         done = subprocess.run(scripts[argv[0]] + argv[1:], cwd=root, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, (command, done.stderr[-2000:])
     head = r"(healthy|faulty) \(P\(faulty\) \d\.\d{3} (<|>=) "
+    quoted = quoted.replace("results/rig", str(tmp_path / "rig"))
     decision = re.match(head, quoted)
     assert decision, quoted  # the README quotes the format
-    pattern = head + re.escape(quoted[decision.end():])
+    first, *rest = quoted[decision.end():].split("\n")
+    # The lines against the baseline quote its figures; their last digits may differ from CPU to CPU.
+    number = re.escape("\x00")
+    pattern = head + re.escape(first) + "".join(
+        "\n" + re.escape(re.sub(r"\d+(\.\d+)?", "\x00", line)).replace(number, r"\d+(\.\d+)?") for line in rest)
+    assert len(rest) == 4 and "against its baseline" in rest[0]
     assert re.fullmatch(pattern, done.stdout.strip()), (done.stdout, quoted)
     assert "Traceback" not in done.stderr
 
