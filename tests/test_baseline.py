@@ -245,3 +245,34 @@ def test_diagnose_against_a_baseline_scores_the_record_and_refuses_a_foreign_bas
         assert main(["diagnose", str(tmp_path / "w5.npz"), "--model", str(tmp_path / "model"), "--teeth", "20,40",
                      "--baseline", *extra]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_the_active_env_looks_again_at_other_load_levels_of_the_same_machine():
+    """``loads = 3``: the action picks the level and the channel; the levels share the machine and the fault,
+    differ in load; ``loads = 1`` draws what it always did; both checkers pass through ``gym.make``."""
+    kwargs = {"observation": "spectrum", "sampler": {"duration_s": 0.05, "channels": ["y1", "y2"]},
+              "max_windows": 4}
+    env = gym.make("GearActiveDiagnosis-v0", loads=3, render_mode="rgb_array", **kwargs)
+    assert env.action_space.n == 2 + 3 * 2 and set(env.observation_space) == {"latest", "mean", "budget", "level"}
+    obs, info = env.reset(seed=3)
+    plain = gym.make("GearActiveDiagnosis-v0", **kwargs)
+    plain_obs, plain_info = plain.reset(seed=3)
+    assert info["scenario_json"] == plain_info["scenario_json"]  # the first level is the episode's scenario
+    np.testing.assert_array_equal(obs["latest"], plain_obs["latest"])
+    levels = env.unwrapped._levels(Scenario.from_json(info["scenario_json"]))
+    first = Scenario.from_json(info["scenario_json"])
+    assert all(s.transmission == first.transmission and s.fault == first.fault and s.load != first.load
+               for s in levels)
+    obs, reward, terminated, _, step_info = env.step(2 + 2 * 2 + 1)  # level 2, channel y2
+    assert obs["level"][0] == 1.0 and step_info["load_level"] == 2 and not terminated
+    assert not np.array_equal(obs["latest"], env.unwrapped._looks[0][0, 1])  # another load, another window
+    np.testing.assert_array_equal(obs["latest"], env.unwrapped._looks[2][0, 1])
+    assert env.render().ndim == 3
+    for _ in range(2):
+        env.step(2)
+    _, _, terminated, _, step_info = env.step(2)  # four windows over the levels: the budget is spent
+    assert terminated and step_info["undecided"]
+    check_env(env, skip_render_check=False)
+    sb3_check_env(env)
+    with pytest.raises(ValueError, match="loads = 9 must be an integer from 1 to 8"):
+        gym.make("GearActiveDiagnosis-v0", loads=9, **kwargs)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -21,14 +22,16 @@ from gear_env.envs.common import (
 )
 from gear_env.envs.observation import OBSERVATION_KINDS, Observer
 from gear_env.envs.posterior import Posterior
-from gear_env.sampler import ScenarioSampler
-from gear_env.simulate import simulate
+from gear_env.sampler import Machine, ScenarioSampler
+from gear_env.simulate import simulate_batch
 
 __all__ = ["GearActiveDiagnosisEnv"]
 
 DEFAULT_MAX_WINDOWS = 4
 MAX_WINDOWS = 64
 """The largest budget: 64 windows of the default 0.5 s are 32 s of signal per episode."""
+MAX_LOADS = 8
+"""The most load levels an episode records its machine at."""
 
 
 class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
@@ -39,18 +42,21 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     recorded for `max_windows` consecutive windows; the agent starts with the first window
     of the first channel and, each step, either asks for the next window (from any recorded
     channel) at a cost, or declares a class. A good agent looks longer only when the evidence
-    is ambiguous.
+    is ambiguous. With `loads = L > 1` the machine (its gear stage, errors, sensor path and
+    fault) is also recorded at L - 1 other load levels, drawn from the sampler: looking again can
+    then look where the evidence differs, not only later.
 
     ## Action Space
 
-    `Discrete(k + c)`: 0 .. k-1 declare a class (as in `GearDiagnosis-v0`); k + j asks for the
-    next window on channel j of the sampler's channels.
+    `Discrete(k + L c)`: 0 .. k-1 declare a class (as in `GearDiagnosis-v0`); k + l c + j asks for
+    the next window of load level l (0: the episode's first) on channel j of the sampler's channels.
 
     ## Observation Space
 
     `Dict`: `"latest"` the latest window's observation, `"mean"` the running mean over the windows
     seen so far (same space), `"budget"` float32 `(1,)` in [0, 1], the fraction of `max_windows`
-    used. A window's observation is one channel's, of the kind chosen by `observation`:
+    used; with `loads > 1` also `"level"` float32 `(1,)` in [0, 1], the latest window's load level
+    over L - 1. A window's observation is one channel's, of the kind chosen by `observation`:
     a feature (shaped as in `GearDiagnosis-v0`), or with `observation="posterior"` the
     float32 `(1,)` log-odds `log P(faulty) - log P(healthy)` that a fixed per-window classifier
     (`classifier`) gives the window, clipped to +-10. Its running mean is the evidence gathered so
@@ -89,6 +95,8 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
       `reset(options=...)` takes the same keys (`"sampler"`, `"scenario"`), validated alike.
     - `max_windows`: the budget (default 4, at most 64), enforced by the env.
     - `window_cost`: cost of each window after the first (default 0.05).
+    - `loads`: load levels the machine is recorded at (default 1, at most 8), each for `max_windows`
+      windows; the budget counts the windows of every level together. Simulation only.
     - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset that stores
       signals at least `max_windows x window_s` long; every window is observed once, at construction.
       Unset sampler fields come from the split's own sampler (its rig, rate and channels), the window
@@ -106,7 +114,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     def __init__(self, observation: str = "swvd", classes: str = "binary", costs=None,
                  sampler: ScenarioSampler | dict | None = None, max_windows: int = DEFAULT_MAX_WINDOWS,
                  window_cost: float = 0.05, classifier: str | Path | None = None, dataset: str | Path | None = None,
-                 split: str = "train", render_mode: str | None = None):
+                 split: str = "train", loads: int = 1, render_mode: str | None = None):
         if observation != "posterior" and observation not in OBSERVATION_KINDS:
             raise ValueError(f"observation = {observation!r} must be one kind of {OBSERVATION_KINDS} or 'posterior' "
                              "for the active env")
@@ -118,6 +126,11 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
             raise ValueError(f"max_windows = {max_windows!r} must be an integer from 1 to {MAX_WINDOWS}")
         if dataset is None and split != "train":
             raise ValueError(f"split = {split!r} applies to replay mode only: give dataset= too")
+        if isinstance(loads, bool) or not isinstance(loads, int) or not 1 <= loads <= MAX_LOADS:
+            raise ValueError(f"loads = {loads!r} must be an integer from 1 to {MAX_LOADS}")
+        if loads > 1 and dataset is not None:
+            raise ValueError(f"loads = {loads}: other load levels are simulated; replay mode (dataset=) serves one "
+                             "recorded scenario per episode")
         check_render_mode(render_mode)
         posterior = observation == "posterior"
         if posterior and classes != "binary":
@@ -134,9 +147,11 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         self.max_windows, self.window_cost, self.render_mode = max_windows, window_cost, render_mode
         self.episode_steps = max_windows
         self.undecided_cost = float(d.costs.max())
+        self.loads = loads
+        levels = {"level": spaces.Box(0.0, 1.0, (1,), np.float32)} if loads > 1 else {}
         self.observation_space = spaces.Dict({"latest": one, "mean": one,
-                                              "budget": spaces.Box(0.0, 1.0, (1,), np.float32)})
-        self.action_space = spaces.Discrete(len(d.classes) + len(self.channels))
+                                              "budget": spaces.Box(0.0, 1.0, (1,), np.float32)} | levels)
+        self.action_space = spaces.Discrete(len(d.classes) + loads * len(self.channels))
         self.replay = None if dataset is None else _ActiveReplay(dataset, split, self)
         d.replay = self.replay  # so that reset options are refused in replay mode, as in GearDiagnosis-v0
         self._looks = None
@@ -169,11 +184,14 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         mean = np.mean(self._seen, axis=0)
         if dtype == np.uint8:
             mean = np.round(mean)
+        level = {"level": np.array([self._level / (self.loads - 1)], dtype=np.float32)} if self.loads > 1 else {}
         return {"latest": self._seen[-1].copy(), "mean": mean.astype(dtype),
-                "budget": np.array([len(self._seen) / self.max_windows], dtype=np.float32)}
+                "budget": np.array([len(self._seen) / self.max_windows], dtype=np.float32)} | level
 
     def _info(self, action: int | None = None) -> dict[str, Any]:
         info = dict(self._base_info) | {"windows_used": len(self._seen)}
+        if self.loads > 1:
+            info["load_level"] = self._level
         if action is not None and action < len(self.diagnosis.classes):
             info["declared"], info["correct"] = int(action), bool(action == info["true_class"])
         return info
@@ -183,17 +201,19 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         d = self.diagnosis
         if self.replay is not None:
             self._index = d.replay_pick(options, self.np_random)
-            self._looks, self._base_info = self.replay.episode(self._index)
+            looks, self._base_info = self.replay.episode(self._index)
+            self._looks = [looks]
             self._acceleration = None  # read from the dataset only to render
         else:
             (scenario,) = d.scenarios(options, [self.np_random], self.max_windows * d.window_s)
-            record = simulate(scenario)
-            self._looks = self.looks(record.acceleration, record.tacho_times_s)
+            records = simulate_batch([scenario, *self._levels(scenario)])
+            self._looks = [self.looks(r.acceleration, r.tacho_times_s) for r in records]
             self._base_info = base_info(d, scenario)
-            self._acceleration = record.acceleration
-        self._seen = [self._looks[0, 0]]
-        self._next = 1
-        self._channel = 0
+            self._acceleration = [r.acceleration for r in records]
+        self._seen = [self._looks[0][0, 0]]
+        self._next = np.zeros(self.loads, dtype=int)
+        self._next[0] = 1
+        self._channel = self._level = 0
         self._ended = False
         return self._observation(), self._info()
 
@@ -211,25 +231,34 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
             self._ended = True
             info = self._info(action)
             return self._observation(), self.diagnosis.reward(info["true_class"], action), True, False, info
-        if self._next >= self.max_windows:  # the env's own budget: no window is left, the episode ends undecided
+        if len(self._seen) >= self.max_windows:  # the env's own budget: none is left, the episode ends undecided
             self._ended = True
             info = self._info() | {"undecided": True}
             return self._observation(), -self.window_cost - self.undecided_cost, True, False, info
-        self._channel = action - k
-        self._seen.append(self._looks[self._next, self._channel])
-        self._next += 1
+        self._level, self._channel = divmod(action - k, len(self.channels))
+        self._seen.append(self._looks[self._level][self._next[self._level], self._channel])
+        self._next[self._level] += 1
         return self._observation(), -self.window_cost, False, False, self._info()
+
+    def _levels(self, scenario) -> list:
+        """The episode's other load levels: the same machine and fault under loads drawn from the sampler (after
+        the episode's own scenario, so that ``loads = 1`` draws exactly what it always did)."""
+        machine = Machine(scenario.transmission, scenario.errors, scenario.sensor.path)
+        return [replace(self.diagnosis.sampler.sample(self.np_random, machine), fault=scenario.fault,
+                        duration_s=scenario.duration_s) for _ in range(self.loads - 1)]
 
     def render(self):
         if self.render_mode is None or self._looks is None:
             return None
         if self._acceleration is None:
-            self._acceleration = self.replay.signal(self._index)
+            self._acceleration = [self.replay.signal(self._index)]
         n = self.diagnosis.n
-        start = (self._next - 1) * n
-        window = self._acceleration[self._channel: self._channel + 1, start: start + n]
+        start = (self._next[self._level] - 1) * n
+        window = self._acceleration[self._level][self._channel: self._channel + 1, start: start + n]
+        level = f", load level {self._level}" if self.loads > 1 else ""
         image = render_window(window, self.diagnosis.sampler.sample_rate_Hz,
-                              f"window {self._next}/{self.max_windows}, channel {self.channels[self._channel]}")
+                              f"window {len(self._seen)}/{self.max_windows}, channel {self.channels[self._channel]}"
+                              f"{level}")
         if self.render_mode == "human":
             show(image)
             return None
