@@ -265,8 +265,10 @@ def test_the_active_env_looks_again_at_other_load_levels_of_the_same_machine():
                for s in levels)
     obs, reward, terminated, _, step_info = env.step(2 + 2 * 2 + 1)  # level 2, channel y2
     assert obs["level"][0] == 1.0 and step_info["load_level"] == 2 and not terminated
-    assert not np.array_equal(obs["latest"], env.unwrapped._looks[0][0, 1])  # another load, another window
-    np.testing.assert_array_equal(obs["latest"], env.unwrapped._looks[2][0, 1])
+    looks = env.unwrapped.episode_looks
+    assert len(looks) == 3 and looks[0].shape[:2] == (4, 2)
+    assert not np.array_equal(obs["latest"], looks[0][0, 1])  # another load, another window
+    np.testing.assert_array_equal(obs["latest"], looks[2][0, 1])
     assert env.render().ndim == 3
     for _ in range(2):
         env.step(2)

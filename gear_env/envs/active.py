@@ -168,6 +168,14 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
             raise ValueError(f"window_cost = {value!r} must be a finite number >= 0")
         self._window_cost = float(value)
 
+    @property
+    def episode_looks(self) -> list[np.ndarray]:
+        """Every window's observation of the episode since ``reset``, per load level: (max_windows, channels,
+        *one window's) each, what the actions can ask for (rules are scored on the same episodes with it)."""
+        if self._looks is None:
+            raise RuntimeError("call reset() before reading episode_looks")
+        return [looks.copy() for looks in self._looks]
+
     def looks(self, acceleration: np.ndarray, tacho_times_s: np.ndarray) -> np.ndarray:
         """Every window's observation of a record (channels, samples): (max_windows, channels, *one window's)."""
         d, w = self.diagnosis, self.max_windows
