@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from gear_env import SawtoothLoad, Scenario, SolverSettings, ToothBreakage, ToothCrack, simulate
-from gear_env.simulate import CHANNELS
+from gear_env.simulation import CHANNELS
 
 
 def exact_on_grid(scenario: Scenario, factor: int) -> np.ndarray:

@@ -4,9 +4,10 @@ Each figure is the median over ``--repeats`` fresh processes of wall time for:
 ``import gear_env``; ``gear-env --help``; the first simulation (0.1 s of the
 realistic default) and the first ``reset`` of ``GearDiagnosis-v0`` (SWVD),
 each timed inside the child after the import, with numba's disk cache empty
-(every kernel compiled) and filled (every cached kernel loaded). The cache is
-a temporary ``NUMBA_CACHE_DIR``, so the user's cache is neither used nor
-touched.
+(every kernel compiled) and filled (every cached kernel loaded), and the CPU
+seconds (user + system) of each whole process with the cache empty: what the
+first-ever compile costs. The cache is a temporary ``NUMBA_CACHE_DIR``, so the
+user's cache is neither used nor touched.
 
 Run:  python benchmarks/startup.py [--repeats N] [--json PATH]
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -50,9 +52,13 @@ def _wall(args: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t
 
 
-def _inside(script: str, env: dict[str, str]) -> float:
+def _inside(script: str, env: dict[str, str]) -> tuple[float, float]:
+    """(the script's own timing, the whole process's CPU seconds)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True, text=True, env=env)
-    return float(out.stdout.split()[-1])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return float(out.stdout.split()[-1]), cpu
 
 
 def main() -> None:
@@ -68,14 +74,17 @@ def main() -> None:
                                           for _ in range(args.repeats)]
         results["gear-env --help [s]"] = [_wall([cli, "--help"], env) for _ in range(args.repeats)]
         for name, script in (("first simulation", FIRST_SIMULATION), ("first env reset", FIRST_RESET)):
-            cold, warm = [], []
+            cold, cold_cpu, warm = [], [], []
             for i in range(args.repeats):
                 with tempfile.TemporaryDirectory() as empty:
-                    cold.append(_inside(script, os.environ | {"NUMBA_CACHE_DIR": empty}))
+                    wall, cpu = _inside(script, os.environ | {"NUMBA_CACHE_DIR": empty})
+                cold.append(wall)
+                cold_cpu.append(cpu)
                 if i == 0:
                     _inside(script, env)  # fills the shared cache
-                warm.append(_inside(script, env))
+                warm.append(_inside(script, env)[0])
             results[f"{name}, cache empty [s]"] = cold
+            results[f"{name}, cache empty: CPU of the whole process [s]"] = cold_cpu
             results[f"{name}, cache filled [s]"] = warm
     print(f"CPU: {cpu_name()}, {os.cpu_count()} cores; "
           f"median of {args.repeats} fresh processes")

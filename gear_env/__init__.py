@@ -4,64 +4,47 @@ The physics core reproduces the 8-degree-of-freedom spur-gear transmission of
 Chaari et al. (2012). A ``Scenario`` says what happens (machine, load, fault,
 sensor, seed); ``simulate`` turns it into a ``Response``; a
 ``ScenarioSampler`` draws scenarios at random.
+
+The names below are imported on first use (PEP 562): ``import gear_env``
+registers the envs and loads none of numba, scipy or the physics, so a
+process that only asks for ``--help`` or a dataset's info starts fast.
 """
 
-from gear_env.physics.errors import ManufacturingErrors
-from gear_env.physics.faults import ToothBreakage, ToothCrack, ToothSpall, Wear
-from gear_env.physics.geometry import GearDesign, MotorNameplate, rig
-from gear_env.physics.loads import (
-    ConstantLoad,
-    DiggingLoad,
-    HarmonicLoad,
-    RampLoad,
-    RandomLoad,
-    SawtoothLoad,
-    SineLoad,
-    SquareLoad,
-)
-from gear_env.physics.params import Gearbox, Motor, Transmission
-from gear_env.physics.sensor_path import Resonance, SensorPath
-from gear_env.realism import Realism
-from gear_env.sampler import ScenarioSampler
-from gear_env.scenario import Scenario, Sensor, SolverSettings
-from gear_env.simulate import Response, simulate, simulate_batch
+import importlib
+
+from gear_env.registration import register_envs
 from gear_env.threading_layer import preload_tbb
 
-preload_tbb()  # before the first parallel kernel (none runs at import): numba then takes TBB, which survives a fork
+_EXPORTS = {
+    "ManufacturingErrors": "gear_env.physics.errors",
+    **dict.fromkeys(("ToothBreakage", "ToothCrack", "ToothSpall", "Wear"), "gear_env.physics.faults"),
+    **dict.fromkeys(("GearDesign", "MotorNameplate", "rig"), "gear_env.physics.geometry"),
+    **dict.fromkeys(("ConstantLoad", "DiggingLoad", "HarmonicLoad", "RampLoad", "RandomLoad", "SawtoothLoad",
+                     "SineLoad", "SquareLoad"), "gear_env.physics.loads"),
+    **dict.fromkeys(("Gearbox", "Motor", "Transmission"), "gear_env.physics.params"),
+    **dict.fromkeys(("Resonance", "SensorPath"), "gear_env.physics.sensor_path"),
+    "Realism": "gear_env.realism",
+    "ScenarioSampler": "gear_env.sampler",
+    **dict.fromkeys(("Scenario", "Sensor", "SolverSettings"), "gear_env.scenario"),
+    **dict.fromkeys(("Response", "simulate", "simulate_batch"), "gear_env.simulation"),
+}
 
-__all__ = [
-    "ConstantLoad",
-    "DiggingLoad",
-    "GearDesign",
-    "Gearbox",
-    "HarmonicLoad",
-    "ManufacturingErrors",
-    "Motor",
-    "MotorNameplate",
-    "RampLoad",
-    "RandomLoad",
-    "Realism",
-    "Resonance",
-    "Response",
-    "SawtoothLoad",
-    "Scenario",
-    "ScenarioSampler",
-    "Sensor",
-    "SensorPath",
-    "SineLoad",
-    "SolverSettings",
-    "SquareLoad",
-    "ToothBreakage",
-    "ToothCrack",
-    "ToothSpall",
-    "Transmission",
-    "Wear",
-    "rig",
-    "simulate",
-    "simulate_batch",
-]
+__all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"
 
-from gear_env.envs import register_envs  # noqa: E402 - after the names the envs import
 
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'gear_env' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+preload_tbb()  # before the first parallel kernel (none runs at import): numba then takes TBB, which survives a fork
 register_envs()

@@ -38,7 +38,7 @@ def _simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from gear_env.scenario import Scenario
-    from gear_env.simulate import simulate
+    from gear_env.simulation import simulate
 
     path = Path(args.scenario)
     try:

@@ -30,7 +30,7 @@ import numpy as np
 from gear_env.features.order import SynchronousAverage
 from gear_env.physics.faults import Wear
 from gear_env.scenario import Scenario
-from gear_env.simulate import Response, simulate_batch
+from gear_env.simulation import Response, simulate_batch
 
 __all__ = ["SAMPLES_PER_TOOTH", "detectability_dB"]
 

@@ -25,7 +25,7 @@ from gear_env.physics.loads import (
 from gear_env.physics.motor import motor_torque, starting_torque
 from gear_env.physics.params import Transmission
 from gear_env.scenario import CHANNELS, Scenario, SolverSettings
-from gear_env.simulate import Response, simulate, simulate_batch
+from gear_env.simulation import Response, simulate, simulate_batch
 
 __all__ = ["PAPER", "amplitude_spectrum", "reproduce", "strongest_lines"]
 

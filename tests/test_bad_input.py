@@ -250,7 +250,7 @@ def test_a_missing_tachometer_file_is_named(tmp_path, record, capsys):
 
 
 def test_simulate_refuses_a_folder_and_a_path_under_a_file_before_simulating(tmp_path, capsys, monkeypatch):
-    simulate_module = importlib.import_module("gear_env.simulate")  # gear_env.simulate is the function
+    simulate_module = importlib.import_module("gear_env.simulation")
     scenario = tmp_path / "s.json"
     scenario.write_text(Scenario(duration_s=0.01, solver=SolverSettings(warmup_s=0.005)).to_json())
 
@@ -267,7 +267,7 @@ def test_simulate_refuses_a_folder_and_a_path_under_a_file_before_simulating(tmp
 
 
 def test_running_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
-    simulate_module = importlib.import_module("gear_env.simulate")  # gear_env.simulate is the function
+    simulate_module = importlib.import_module("gear_env.simulation")
     scenario = tmp_path / "s.json"
     scenario.write_text(Scenario(duration_s=0.01, solver=SolverSettings(warmup_s=0.005)).to_json())
 

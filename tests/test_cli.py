@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from gear_env.cli import main
 
 
@@ -93,14 +95,36 @@ def test_sample_then_simulate_round_trip(tmp_path, capsys):
 
 
 def test_import_and_help_load_no_heavy_layer():
-    """``import gear_env`` and ``gear-env --help`` (in a fresh process) load neither torch, SB3, dask, zarr nor
-    matplotlib: each is imported where it is used."""
+    """``import gear_env`` and ``gear-env --help`` (in a fresh process) load neither torch, SB3, dask, zarr,
+    matplotlib, nor even numba, scipy or the physics: each is imported where it is used."""
     import subprocess
     import sys
 
-    heavy = ("torch", "stable_baselines3", "dask", "distributed", "zarr", "matplotlib")
+    heavy = ("torch", "stable_baselines3", "dask", "distributed", "zarr", "matplotlib", "numba", "scipy",
+             "gear_env.physics", "gear_env.envs")
     code = ("import sys, contextlib, io\nimport gear_env\nfrom gear_env.cli import main\n"
             "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n    main(['--help'])\n"
             f"print([m for m in {heavy!r} if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
     assert out.strip() == "[]", out
+
+
+def test_the_package_names_load_on_first_use():
+    """The lazy names are the real objects, ``simulate`` stays the function once its module is imported, and a
+    misspelt name is an AttributeError (``import gear_env`` loads them on first use)."""
+    import importlib
+    import subprocess
+    import sys
+
+    import gear_env
+
+    module = importlib.import_module("gear_env.simulation")
+    assert gear_env.simulate is module.simulate and callable(gear_env.simulate)
+    assert {"simulate", "ScenarioSampler", "ToothCrack"} <= set(dir(gear_env)) and gear_env.__all__ == sorted(
+        gear_env.__all__)
+    for name in gear_env.__all__:
+        assert getattr(gear_env, name).__name__ == name
+    with pytest.raises(AttributeError, match="no attribute 'simulat'"):
+        gear_env.simulat  # noqa: B018
+    code = "import gear_env.simulation, gear_env\nfrom gear_env import simulate\nprint(callable(simulate))"
+    assert subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout == "True\n"

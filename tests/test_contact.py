@@ -38,7 +38,7 @@ from gear_env.physics.dynamics import (
     torque_direction,
 )
 from gear_env.physics.errors import ManufacturingErrors
-from gear_env.physics.exact_contact import ContactSystems
+from gear_env.physics.exact_contact import ContactSystems, _advance, _contact_step
 from gear_env.physics.newmark import newmark_batch
 
 PAPER = Gearbox()
@@ -294,3 +294,59 @@ def test_exact_with_contact_matches_converged_newmark_on_a_loaded_stage(errors):
                                                            max_frequency_error=1e-6))).acceleration
     err = np.linalg.norm(exact - newmark, axis=1) / np.linalg.norm(newmark, axis=1)
     assert np.all(err < 2e-3), err
+
+
+@numba.njit(fastmath={"contract"})
+def _array_route(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
+                 te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, zr, zi, cursor, last, out, force):
+    """The kernel without its inline fast path: a regular step propagated by ``_advance`` (its exponentials
+    computed afresh, w through ``_forcing``), then every step through ``_contact_step`` (the law through
+    ``_desired``), the outputs summed in a loop."""
+    m = zr.size
+    full, x, tr, ti = np.empty(m, np.complex128), np.empty(m), np.empty(m), np.empty(m)
+    turn, seg, mode = cursor[0], int(cursor[1]), int(cursor[2])
+    lev = level_of[seg, mode]
+    for i in range(steps.size):
+        p0, dp, f0, df, ea, de = phase[i], phase[i + 1] - phase[i], tm[i], tm[i + 1] - tm[i], te[i], te[i + 1] - te[i]
+        base = turn * period
+        if not base + breaks[seg + 1] < p0 + dp and steps[i] == h:
+            _advance(zr, zi, tr, ti, lev, 0.0, 1.0, steps[i], f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
+                     lam, forcing, te_forcing, kg, cm, kept)
+        turn, seg, mode, lev, f = _contact_step(
+            p0, dp, steps[i], f0, df, ea, de, h, turn, seg, mode, lev, breaks, nseg, period, segments, gaps, cmesh,
+            level_of, lam, forcing, te_forcing, kg, cm, vecs, inv, kept, pairs, mesh_rows, zr, zi, tr, ti, full, x)
+        for r in range(out.shape[1]):
+            y = 0.0
+            for k in range(kept[lev]):
+                y += out_rows[lev, 0, r, k] * zr[k] - out_rows[lev, 1, r, k] * zi[k]
+            out[i, r] = y - last[r]
+            last[r] = y
+        force[i] = f
+
+
+def test_the_contact_kernel_s_fast_path_matches_the_array_route():
+    """Second route for the kernel's inline fast path (regular steps with precomputed factors, the law checked
+    inline on scalars): ``_array_route``, over a broken tooth's passage with a transmission error and an
+    irregular step. The same events (the force zero at the same nodes, bar 2 where rounding could tip a
+    borderline node) and outputs within 1e-7 of their peak (the routes round differently and the impacts
+    amplify it: measured 3.5e-10 on an AMD EPYC, force 2.3e-10)."""
+    gb, rate, torque, phase0, dt, steps = Gearbox(mesh_damping_ratio=0.05), 470.0, 20.0, -0.5, 1.25e-5, 1200
+    mf = ModalForm.from_gearbox(gb)
+    systems = ContactSystems([gb], [[ToothBreakage(severity=1.0)]], mf.bearing_rows[None], dt)
+    eta0 = mf.static_deflection(gb.mean_mesh_stiffness_N_per_m, torque)
+    step = np.full(steps, dt)
+    step[700] = 0.37 * dt
+    phase = phase0 + rate * np.concatenate([[0.0], np.cumsum(step)])
+    error = 2e-6 * np.sin(2 * np.pi * phase / 7.0)[None]
+    args = (step, phase[None], np.full((1, steps + 1), torque), error)
+    fast, fast_force = systems.propagate(*args, systems.start(eta0[None], np.zeros((1, 8)), phase[:1], error[:, 0]))
+    z, cursor, last = systems.start(eta0[None], np.zeros((1, 8)), phase[:1], error[:, 0])
+    ref, ref_force = np.empty_like(fast[0]), np.empty(steps)
+    s = systems
+    _array_route(step, phase, args[2][0], error[0], s.h, s.breaks[0], s.nseg[0], s.period[0], s.segments[0],
+                 s.gaps[0], s.mesh_damping[0], s.level_of[0], s.lam[0], s.forcing[0], s.te_forcing[0], s.kg[0], s.cm[0],
+                 s.vecs[0], s.inv[0], s.kept[0], s.pairs[0], s.out_rows[0], s.mesh_rows[0], z[0, 0], z[1, 0],
+                 cursor[0], last[0], ref, ref_force)
+    assert (ref_force == 0.0).sum() > 100 and ((fast_force[0] == 0.0) != (ref_force == 0.0)).sum() <= 2
+    assert np.abs(fast[0] - ref).max() < 1e-7 * np.abs(ref).max(), np.abs(fast[0] - ref).max() / np.abs(ref).max()
+    assert np.abs(fast_force[0] - ref_force).max() < 1e-7 * ref_force.max()

@@ -10,7 +10,7 @@ from gear_env.physics.dynamics import damping_matrix, mass_matrix, rigid_body_mo
 from gear_env.physics.errors import error_tables
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque, running_speed
-from gear_env.simulate import _Timeline
+from gear_env.simulation import _Timeline
 
 
 def test_rigid_body_rotation_follows_the_torque_balance():

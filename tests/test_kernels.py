@@ -41,7 +41,8 @@ def test_no_kernel_calls_a_cached_kernel():
         kernels |= _kernels(tree)
         calls |= _calls(tree)
     cached = {name for name, c in kernels.items() if c}
-    assert {"newmark_batch", "drive_batch", "_contact_batch", "_lag_products"} <= cached  # the rule is applied
+    assert {"newmark_batch", "drive_batch", "_contact_batch", "contact_batch", "_lag_products",
+            "_resonance_bank"} <= cached  # the rule is applied
     for name, callees in (calls | _calls(generated)).items():
         if name in kernels or name in ("propagate", "batch"):
             assert not callees & (cached - {name}), f"kernel {name} calls the cached kernels {callees & cached}"
@@ -86,3 +87,19 @@ def test_a_shared_callee_gives_the_same_bits_whichever_kernel_compiles_it_first(
                        capture_output=True)
         outs.append(np.load(tmp_path / f"{mode}.npy"))
     assert np.array_equal(outs[0], outs[1])
+
+
+def test_a_build_announces_the_first_compile_once_for_its_workers(tmp_path, monkeypatch, capsys):
+    """With this version's cache empty the parent says the notice once and its workers stay quiet; with a
+    cached kernel there it says nothing."""
+    from gear_env.physics import kernels
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(kernels._NOTICE, "said", False)
+    kernels.announce_compile_for_workers()
+    assert capsys.readouterr().err == kernels.NOTICE + "\n" and kernels._NOTICE.said
+    (kernels.kernel_dir() / "physics_0123").mkdir(parents=True)  # numba's folder for a source folder
+    (kernels.kernel_dir() / "physics_0123" / "exact_contact._contact_batch-1.py311.nbi").write_bytes(b"")
+    kernels._NOTICE.said = False
+    kernels.announce_compile_for_workers()
+    assert capsys.readouterr().err == "" and not kernels._NOTICE.said

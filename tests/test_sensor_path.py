@@ -87,6 +87,23 @@ def test_resonances_act_in_parallel_with_residues_of_either_sign():
     assert _amplitude(_path_output(both, np.cos(2 * np.pi * f * t), lead), f) == pytest.approx(expected, abs=1e-3)
 
 
+def test_the_resonance_bank_is_scipys_filters_summed_bit_for_bit():
+    """Second route: the one-pass bank (a compiled loop over samples and modes) against scipy.signal.lfilter of
+    each mode's (b0, 0, -b0) / (1, a1, a2) from rest, summed in the modes' order: the same bits."""
+    from gear_env.physics.sensor_path import _bandpass, _resonance_bank
+
+    rng = np.random.default_rng(5)
+    modes = [Resonance(frequency_Hz=f, damping_ratio=z, gain=g) for f, z, g in
+             zip(rng.uniform(300.0, 9000.0, 24), rng.uniform(0.01, 0.1, 24), rng.uniform(-1.0, 3.0, 24), strict=True)]
+    x = rng.standard_normal(6000)
+    expected = x
+    for r in modes:
+        b0, a1, a2 = _bandpass(r, FS)
+        expected = expected + r.gain * scipy.signal.lfilter([b0, 0.0, -b0], [1.0, a1, a2], x)
+    got = _resonance_bank(x, np.array([(*_bandpass(r, FS), r.gain) for r in modes]))
+    assert np.array_equal(got, expected)
+
+
 def test_bearing_noise_is_white_at_its_level_before_the_resonances():
     t = np.arange(40000) / FS
     x = np.sin(2 * np.pi * 1000.0 * t)

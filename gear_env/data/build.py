@@ -28,7 +28,7 @@ from gear_env.data.recipe import load_recipe, parse_recipe
 from gear_env.data.store import Store, tacho_capacity
 from gear_env.detectability import detectability_dB
 from gear_env.features import featurize
-from gear_env.simulate import simulate_batch
+from gear_env.simulation import simulate_batch
 
 __all__ = ["build_dataset", "compute_chunk"]
 
@@ -73,7 +73,10 @@ def _init_worker() -> None:
     # One numba thread per worker process: the processes already use the cores.
     import numba
 
+    from gear_env.physics.kernels import quiet_worker
+
     numba.set_num_threads(1)
+    quiet_worker()
 
 
 def build_dataset(recipe_path: str | Path, out: str | Path, *, workers: int | None = None,
@@ -206,7 +209,11 @@ def _executor(workers: int | None, scheduler: str | None) -> cf.Executor:
     n = workers or os.cpu_count() or 1
     if n == 1:
         return _InProcess()
-    # spawn: numba's threads and fork do not mix; each worker compiles the kernels once.
+    # spawn: numba's threads and fork do not mix; each worker compiles the kernels it meets, once, unless
+    # the disk cache has them; the build says so once, here.
+    from gear_env.physics.kernels import announce_compile_for_workers
+
+    announce_compile_for_workers()
     return cf.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
 
 

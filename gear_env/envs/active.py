@@ -23,7 +23,7 @@ from gear_env.envs.common import (
 from gear_env.envs.observation import OBSERVATION_KINDS, Observer
 from gear_env.envs.posterior import Posterior
 from gear_env.sampler import Machine, ScenarioSampler
-from gear_env.simulate import simulate_batch
+from gear_env.simulation import simulate_batch
 
 __all__ = ["GearActiveDiagnosisEnv"]
 

@@ -229,11 +229,6 @@ class Diagnosis:
                              f"{needed_s!r} s")
 
 
-REWARD_THRESHOLD = -0.25
-"""Registered ``reward_threshold`` of both envs: a mean reward that halves the cost of the best blind answer
-under the default costs and fault probability 0.5 (always "faulty": a false alarm, cost 1, half the time)."""
-
-
 class OwnEpisodeLimit:
     """Gives ``env.spec.max_episode_steps`` the env's own limit, ``self.episode_steps``.
 

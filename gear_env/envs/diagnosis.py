@@ -23,7 +23,7 @@ from gear_env.envs.common import (
     window_tacho,
 )
 from gear_env.sampler import ScenarioSampler
-from gear_env.simulate import simulate_batch
+from gear_env.simulation import simulate_batch
 
 __all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
 

@@ -32,6 +32,7 @@ and no eigenbasis (``Scenario`` refuses it).
 from __future__ import annotations
 
 import cmath
+import functools
 from collections.abc import Sequence
 
 import numba
@@ -84,6 +85,22 @@ def contact_segments(gearbox: Gearbox, modifiers: Sequence[ToothModifier]) -> di
     }
 
 
+@functools.lru_cache(maxsize=64)
+def _contact_model(gearbox: Gearbox, modifiers: tuple[ToothModifier, ...]) -> tuple:
+    """(segments, levels' (Kg, damped) keys, level of each (segment, mode), the levels' decompositions) of one
+    scenario's stage; cached, since a simulation builds the systems twice (the steady search's, the run's)."""
+    sg = contact_segments(gearbox, modifiers)
+    table, index = {}, np.empty((sg["kon"].size, 8), np.int64)
+    for i in range(sg["kon"].size):
+        for mode in range(8):
+            k = ((sg["kon"][i] if mode & _ON else 0.0) + (sg["kapp"][i] if mode & _APPROACH else 0.0)
+                 + (sg["krec"][i] if mode & _RECESS else 0.0))
+            index[i, mode] = table.setdefault((float(k), mode != 0), len(table))
+    for x in (index, *sg.values()):
+        x.flags.writeable = False
+    return sg, list(table), index, [_level(gearbox, kg, damped) for kg, damped in table]
+
+
 class ContactSystems:
     """Every mode's state matrix for B scenarios, decomposed and padded for the kernel (``propagate``).
 
@@ -96,18 +113,8 @@ class ContactSystems:
 
     def __init__(self, gearboxes: Sequence[Gearbox], modifiers: Sequence[Sequence[ToothModifier]],
                  rows: np.ndarray, h: float):
-        segs = [contact_segments(gb, mods) for gb, mods in zip(gearboxes, modifiers, strict=True)]
-        keys, level_of = [], []
-        for sg in segs:
-            table, index = {}, np.empty((sg["kon"].size, 8), np.int64)
-            for i in range(sg["kon"].size):
-                for mode in range(8):
-                    k = ((sg["kon"][i] if mode & _ON else 0.0) + (sg["kapp"][i] if mode & _APPROACH else 0.0)
-                         + (sg["krec"][i] if mode & _RECESS else 0.0))
-                    index[i, mode] = table.setdefault((float(k), mode != 0), len(table))
-            keys.append(list(table))
-            level_of.append(index)
-        levels = [[_level(gb, kg, damped) for kg, damped in key] for gb, key in zip(gearboxes, keys, strict=True)]
+        models = [_contact_model(gb, tuple(mods)) for gb, mods in zip(gearboxes, modifiers, strict=True)]
+        segs, keys, level_of, levels = (list(x) for x in zip(*models, strict=True))
         b_count, n_lev, m = len(segs), max(len(k) for k in keys), levels[0][0][1].size
         n_seg = max(sg["kon"].size for sg in segs)
         self.lam = np.zeros((b_count, n_lev, m), complex)
@@ -193,41 +200,55 @@ class ContactSystems:
         """
         out = np.empty((phase.shape[0], steps.size, self.out_rows.shape[3]))
         force = np.empty((phase.shape[0], steps.size))
-        _contact_batch(steps, phase, torque, error, self.h, self.breaks, self.nseg, self.period, self.segments,
-                       self.gaps, self.mesh_damping, self.level_of, self.lam, self.forcing, self.te_forcing, self.kg,
-                       self.cm, self.vecs, self.inv, self.kept, self.pairs, self.out_rows, self.mesh_rows,
-                       self.regular, *state, out, force)
+        _contact_batch(
+            steps, phase, torque, error, self.h, self.breaks, self.nseg, self.period, self.segments, self.gaps,
+            self.mesh_damping, self.level_of, self.lam, self.forcing, self.te_forcing, self.kg, self.cm, self.vecs,
+            self.inv, self.kept, self.pairs, self.out_rows, self.mesh_rows, self.regular, *state, out, force)
         return out, force
 
 
+# The kernel's every step reads the gap tables and applies the law. It does so on scalars: a helper that takes
+# an array, or a row's view, costs numba reference counts (atomic operations) on each call, which had made the
+# check cost more than the propagation.
 @numba.njit(fastmath={"contract"}, inline="always")
-def _gap(table, sigma):
-    """The gap sigma cycles off the path (clipped to 0 .. 1), linear between the table's samples."""
-    x = min(max(sigma, 0.0), 1.0) * (table.size - 1)
-    i = min(int(x), table.size - 2)
-    return table[i] + (x - i) * (table[i + 1] - table[i])
+def _sample(sigma, n):
+    """(i, t): the gap tables' sample (of n) below sigma cycles off the path, clipped to 0 .. 1, and the
+    fraction past it: the gap is g[i] + t (g[i + 1] - g[i])."""
+    x = min(max(sigma, 0.0), 1.0) * (n - 1)
+    i = min(int(x), n - 2)
+    return i, x - i
 
 
-@numba.njit(fastmath={"contract"})
-def _desired(x, v, rest, seg, segments, gaps, cm):
-    """(mode, force) the contact law gives at deflection x = delta - e, its rate v = delta' - e', and phase
-    ``rest`` within the period on segment ``seg``: the touching springs as bits, 0 when apart."""
+@numba.njit(fastmath={"contract"}, inline="always")
+def _gap(gaps, row, sigma):
+    """The gap sigma cycles off the path from row ``row`` of the gap tables (0: approach, 1: recess)."""
+    i, t = _sample(sigma, gaps.shape[1])
+    return gaps[row, i] + t * (gaps[row, i + 1] - gaps[row, i])
+
+
+@numba.njit(fastmath={"contract"}, inline="always")
+def _law(x, v, kon, kapp, ga, krec, gr, cm):
+    """(mode, force) the contact law gives at deflection x = delta - e and its rate v = delta' - e' with the
+    path's stiffness kon, the approaching and receding pairs' kapp, krec at gaps ga, gr: the touching
+    springs as bits, 0 when apart."""
     mode, f = 0, 0.0
-    kon, kapp, krec = segments[0, seg], segments[1, seg], segments[3, seg]
     if kon > 0.0 and x > 0.0:
         mode, f = mode | _ON, f + kon * x
-    if kapp > 0.0:
-        g = _gap(gaps[0], segments[2, seg] - rest)
-        if x > g:
-            mode, f = mode | _APPROACH, f + kapp * (x - g)
-    if krec > 0.0:
-        g = _gap(gaps[1], rest - segments[4, seg])
-        if x > g:
-            mode, f = mode | _RECESS, f + krec * (x - g)
+    if kapp > 0.0 and x > ga:
+        mode, f = mode | _APPROACH, f + kapp * (x - ga)
+    if krec > 0.0 and x > gr:
+        mode, f = mode | _RECESS, f + krec * (x - gr)
     f += cm * v
     if mode == 0 or f <= 0.0:
         return 0, 0.0
     return mode, f
+
+
+@numba.njit(fastmath={"contract"})
+def _desired(x, v, rest, seg, segments, gaps, cm):
+    """``_law`` at phase ``rest`` within the period on segment ``seg``."""
+    return _law(x, v, segments[0, seg], segments[1, seg], _gap(gaps, 0, segments[2, seg] - rest), segments[3, seg],
+                _gap(gaps, 1, rest - segments[4, seg]), cm)
 
 
 @numba.njit(fastmath={"contract"}, inline="always")
@@ -235,28 +256,30 @@ def _gap_force(rest, seg, mode, segments, gaps):
     """sum k_j g_j over the touching off-path springs [N]."""
     f = 0.0
     if mode & _APPROACH:
-        f += segments[1, seg] * _gap(gaps[0], segments[2, seg] - rest)
+        f += segments[1, seg] * _gap(gaps, 0, segments[2, seg] - rest)
     if mode & _RECESS:
-        f += segments[3, seg] * _gap(gaps[1], rest - segments[4, seg])
+        f += segments[3, seg] * _gap(gaps, 1, rest - segments[4, seg])
     return f
 
 
 @numba.njit(fastmath={"contract"}, inline="always")
-def _mesh_state(zr, zi, rows, kept):
+def _mesh_state(zr, zi, rows, lev, kept):
+    """delta and delta' at eigen-coordinates (zr, zi) of level ``lev`` (its rows, not a view: see ``_sample``)."""
     x, v = 0.0, 0.0
     for k in range(kept):
-        x += rows[0, 0, k] * zr[k] - rows[1, 0, k] * zi[k]
-        v += rows[0, 1, k] * zr[k] - rows[1, 1, k] * zi[k]
+        x += rows[lev, 0, 0, k] * zr[k] - rows[lev, 1, 0, k] * zi[k]
+        v += rows[lev, 0, 1, k] * zr[k] - rows[lev, 1, 1, k] * zi[k]
     return x, v
 
 
 @numba.njit(fastmath={"contract"})
-def _phi3(x):
-    """phi3(x) = (e^x - 1 - x - x^2/2) / x^3; its series below |x| = 0.1, where the closed form cancels."""
+def _phi3(x, ex):
+    """phi3(x) = (e^x - 1 - x - x^2/2) / x^3 from ex = e^x; its series below |x| = 0.1, where the closed form
+    cancels."""
     if abs(x) < 0.1:
         return 1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0 + x * (1.0 / 5040.0 + x * (
             1.0 / 40320.0 + x * (1.0 / 362880.0))))))
-    return (cmath.exp(x) - 1.0 - x - 0.5 * x * x) / (x * x * x)
+    return (ex - 1.0 - x - 0.5 * x * x) / (x * x * x)
 
 
 @entry_kernel()
@@ -266,7 +289,7 @@ def _regular(lam, forcing, te_forcing, h, out):
     for b in range(lam.shape[0]):
         for j in range(lam.shape[1]):
             for k in range(lam.shape[2]):
-                x = te_forcing[b, j, k] * h * _phi3(lam[b, j, k] * h)
+                x = te_forcing[b, j, k] * h * _phi3(lam[b, j, k] * h, cmath.exp(lam[b, j, k] * h))
                 out[b, j, 10, k], out[b, j, 11, k] = x.real, x.imag
 
 
@@ -304,8 +327,10 @@ def _advance(zr, zi, tr, ti, lev, sa, sb, hstep, f0, df, ea, de, p0, dp, base, s
     for k in range(kept[lev]):
         x = lam[lev, k] * hs
         e0, e1, e2 = _phi012(x)
-        z = (e0 * complex(zr[k], zi[k]) + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2)
-             + te_forcing[lev, k] * hs * (wa * e1 + w1 * e2 + 2.0 * w2 * _phi3(x)))
+        w = wa * e1 + w1 * e2
+        if w2 != 0.0:  # off the path only: phi3 costs a division as dear as the rest
+            w += 2.0 * w2 * _phi3(x, e0)
+        z = e0 * complex(zr[k], zi[k]) + forcing[lev, k] * hs * (fa * e1 + (fb - fa) * e2) + te_forcing[lev, k] * hs * w
         tr[k], ti[k] = z.real, z.imag
 
 
@@ -333,97 +358,155 @@ def _switch(zr, zi, old, new, vecs, inv, kept, pairs, full, x):
 
 
 @numba.njit(fastmath={"contract"})
-def _contact_one(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
-                 te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, zr, zi, cursor, last, out,
-                 force):
-    m = zr.size
-    full = np.empty(m, np.complex128)
-    x = np.empty(m)
-    tr, ti = np.empty(m), np.empty(m)
-    turn, seg, mode = cursor[0], int(cursor[1]), int(cursor[2])
-    lev = level_of[seg, mode]
-    for i in range(steps.size):
-        p0, dp, hstep = phase[i], phase[i + 1] - phase[i], steps[i]
-        f0, df, ea, de = tm[i], tm[i + 1] - tm[i], te[i], te[i + 1] - te[i]
-        rate = de / hstep
-        s, events = 0.0, 0
-        while True:
-            base = turn * period
-            nxt = base + breaks[seg + 1]
-            end = (nxt - p0) / dp if nxt < p0 + dp else 1.0
-            if s == 0.0 and end == 1.0 and hstep == h:  # the common case: precomputed factors
-                f = regular[lev]
-                damp = cm[lev] * rate
-                wa = _forcing(0.0, kg[lev], damp, ea, de, p0, dp, base, seg, mode, segments, gaps)
-                wb = _forcing(1.0, kg[lev], damp, ea, de, p0, dp, base, seg, mode, segments, gaps)
-                w2 = 0.0  # w is linear on the path; the gaps off it curve
-                if mode & (_APPROACH | _RECESS):
-                    w2 = 2.0 * (wa + wb) - 4.0 * _forcing(0.5, kg[lev], damp, ea, de, p0, dp, base, seg, mode,
-                                                          segments, gaps)
-                w1 = wb - wa - w2
-                for k in range(kept[lev]):
-                    tr[k] = (f[0, k] * zr[k] - f[1, k] * zi[k] + f[2, k] * f0 + f[4, k] * df + f[6, k] * wa
-                             + f[8, k] * w1 + 2.0 * f[10, k] * w2)
-                    ti[k] = (f[0, k] * zi[k] + f[1, k] * zr[k] + f[3, k] * f0 + f[5, k] * df + f[7, k] * wa
-                             + f[9, k] * w1 + 2.0 * f[11, k] * w2)
-            else:
-                _advance(zr, zi, tr, ti, lev, s, end, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
-                         lam, forcing, te_forcing, kg, cm, kept)
-            xd, vd = _mesh_state(tr, ti, mesh_rows[lev], kept[lev])
-            want, fend = _desired(xd - ea - de * end, vd - rate, p0 + dp * end - base, seg, segments, gaps, cmesh)
-            if want != mode and events < MAX_EVENTS_PER_STEP:
-                # Locate the change on the cubic through delta and delta' at both ends (cheap), then carry the
-                # state there exactly; if the cubic placed it a little early, the next pass finds it again.
-                xa, va = _mesh_state(zr, zi, mesh_rows[lev], kept[lev])
-                span = (end - s) * hstep
-                lo, hi = 0.0, 1.0
-                for _ in range(BISECTIONS):
-                    mid = 0.5 * (lo + hi)
-                    xm, vm = _hermite(xa, va, xd, vd, span, mid)
-                    sm = s + (end - s) * mid
-                    if _desired(xm - ea - de * sm, vm - rate, p0 + dp * sm - base, seg, segments, gaps,
-                                cmesh)[0] != mode:
-                        hi = mid
-                    else:
-                        lo = mid
-                hi = s + (end - s) * hi
-                _advance(zr, zi, tr, ti, lev, s, hi, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
-                         lam, forcing, te_forcing, kg, cm, kept)
-                xd, vd = _mesh_state(tr, ti, mesh_rows[lev], kept[lev])
-                mode = _desired(xd - ea - de * hi, vd - rate, p0 + dp * hi - base, seg, segments, gaps, cmesh)[0]
-                for k in range(kept[lev]):
-                    zr[k], zi[k] = tr[k], ti[k]
-                new = level_of[seg, mode]
-                if new != lev:
-                    _switch(zr, zi, lev, new, vecs, inv, kept, pairs, full, x)
-                    lev = new
-                s = hi
-                events += 1
-                continue
+def _contact_step(p0, dp, hstep, f0, df, ea, de, h, turn, seg, mode, lev, breaks, nseg, period, segments, gaps,
+                  cmesh, level_of, lam, forcing, te_forcing, kg, cm, vecs, inv, kept, pairs, mesh_rows, zr, zi, tr,
+                  ti, full, x):
+    """One step with whatever contact events and segment breaks it holds, on the state (zr, zi).
+
+    Phase p0 + dp s, torque f0 + df s and transmission error ea + de s are linear in the step's fraction s.
+    On a regular step (no break, the regular length) (tr, ti) must hold its end as ``_contact_one`` propagated
+    it, the law's mode having changed there.
+    Returns (turn, seg, mode, lev, force): the cursor after the step and the law's force at its end, where
+    its mode was last checked.
+    """
+    rate = de / hstep
+    n = gaps.shape[1]
+    s, events = 0.0, 0
+    fend = 0.0
+    while True:
+        base = turn * period
+        nxt = base + breaks[seg + 1]
+        end = (nxt - p0) / dp if nxt < p0 + dp else 1.0
+        if not (s == 0.0 and end == 1.0 and hstep == h):  # a regular step's end is in (tr, ti) already
+            _advance(zr, zi, tr, ti, lev, s, end, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
+                     lam, forcing, te_forcing, kg, cm, kept)
+        xd, vd = _mesh_state(tr, ti, mesh_rows, lev, kept[lev])
+        want, fend = _desired(xd - ea - de * end, vd - rate, p0 + dp * end - base, seg, segments, gaps, cmesh)
+        if want != mode and events < MAX_EVENTS_PER_STEP:
+            # Locate the change on the cubic through delta and delta' at both ends (cheap), then carry the
+            # state there exactly; if the cubic placed it a little early, the next pass finds it again.
+            xa, va = _mesh_state(zr, zi, mesh_rows, lev, kept[lev])
+            span = (end - s) * hstep
+            lo, hi = 0.0, 1.0
+            kon, kapp, papp, krec, prec = (segments[0, seg], segments[1, seg], segments[2, seg], segments[3, seg],
+                                           segments[4, seg])
+            for _ in range(BISECTIONS):  # ``_desired`` on scalars (see ``_sample``)
+                mid = 0.5 * (lo + hi)
+                xm, vm = _hermite(xa, va, xd, vd, span, mid)
+                sm = s + (end - s) * mid
+                rest = p0 + dp * sm - base
+                q, t = _sample(papp - rest, n)
+                ga = gaps[0, q] + t * (gaps[0, q + 1] - gaps[0, q])
+                q, t = _sample(rest - prec, n)
+                gr = gaps[1, q] + t * (gaps[1, q + 1] - gaps[1, q])
+                if _law(xm - ea - de * sm, vm - rate, kon, kapp, ga, krec, gr, cmesh)[0] != mode:
+                    hi = mid
+                else:
+                    lo = mid
+            hi = s + (end - s) * hi
+            _advance(zr, zi, tr, ti, lev, s, hi, hstep, f0, df, ea, de, p0, dp, base, seg, mode, segments, gaps,
+                     lam, forcing, te_forcing, kg, cm, kept)
+            xd, vd = _mesh_state(tr, ti, mesh_rows, lev, kept[lev])
+            mode = _desired(xd - ea - de * hi, vd - rate, p0 + dp * hi - base, seg, segments, gaps, cmesh)[0]
             for k in range(kept[lev]):
                 zr[k], zi[k] = tr[k], ti[k]
-            s = end
-            if end >= 1.0:
-                break
-            seg += 1
-            if seg == nseg:
-                seg = 0
-                turn += 1.0
-            # The candidates change at the break: the mode the state calls for on the new segment.
-            xd, vd = _mesh_state(zr, zi, mesh_rows[lev], kept[lev])
-            mode = _desired(xd - ea - de * s, vd - rate, nxt - turn * period, seg, segments, gaps, cmesh)[0]
             new = level_of[seg, mode]
             if new != lev:
                 _switch(zr, zi, lev, new, vecs, inv, kept, pairs, full, x)
                 lev = new
-        o = out_rows[lev]
+            s = hi
+            events += 1
+            continue
+        for k in range(kept[lev]):
+            zr[k], zi[k] = tr[k], ti[k]
+        s = end
+        if end >= 1.0:
+            return turn, seg, mode, lev, fend
+        seg += 1
+        if seg == nseg:
+            seg = 0
+            turn += 1.0
+        # The candidates change at the break: the mode the state calls for on the new segment.
+        xd, vd = _mesh_state(zr, zi, mesh_rows, lev, kept[lev])
+        mode = _desired(xd - ea - de * s, vd - rate, nxt - turn * period, seg, segments, gaps, cmesh)[0]
+        new = level_of[seg, mode]
+        if new != lev:
+            _switch(zr, zi, lev, new, vecs, inv, kept, pairs, full, x)
+            lev = new
+
+
+@numba.njit(fastmath={"contract"})
+def _contact_one(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
+                 te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, zr, zi, cursor, last, out,
+                 force):
+    m, n = zr.size, gaps.shape[1]
+    full = np.empty(m, np.complex128)
+    x = np.empty(m)
+    tr, ti = np.empty(m), np.empty(m)
+    at, w = np.array([0.0, 1.0, 0.5]), np.empty(3)  # w at the step's start, end and middle
+    turn, seg, mode = cursor[0], int(cursor[1]), int(cursor[2])
+    lev = level_of[seg, mode]
+    fend = 0.0
+    for i in range(steps.size):
+        p0, dp, hstep = phase[i], phase[i + 1] - phase[i], steps[i]
+        f0, df, ea, de = tm[i], tm[i + 1] - tm[i], te[i], te[i + 1] - te[i]
+        base = turn * period
+        kon, kapp, papp, krec, prec = (segments[0, seg], segments[1, seg], segments[2, seg], segments[3, seg],
+                                       segments[4, seg])
+        fast = False
+        if not base + breaks[seg + 1] < p0 + dp and hstep == h:
+            # A regular step, nearly every one: the precomputed factors and the law at the step's end, inline
+            # (the arithmetic of ``_forcing``, ``_mesh_state`` and ``_desired``, on scalars: see ``_sample``).
+            # Only where the law's mode changes there, at a segment break or on an irregular step does the step
+            # go through ``_contact_step``, which locates the events.
+            rate = de / hstep
+            damp = cm[lev] * rate
+            curved = mode & (_APPROACH | _RECESS)  # an off-path spring touches: its gap enters w, and curves
+            for j in range(3 if curved else 2):
+                rest = p0 + dp * at[j] - base
+                g = 0.0
+                if mode & _APPROACH:
+                    q, t = _sample(papp - rest, n)
+                    g += kapp * (gaps[0, q] + t * (gaps[0, q + 1] - gaps[0, q]))
+                if mode & _RECESS:
+                    q, t = _sample(rest - prec, n)
+                    g += krec * (gaps[1, q] + t * (gaps[1, q + 1] - gaps[1, q]))
+                w[j] = kg[lev] * (ea + de * at[j]) + damp + g
+            wa, wb = w[0], w[1]
+            w2 = 2.0 * (wa + wb) - 4.0 * w[2] if curved else 0.0
+            w1 = wb - wa - w2
+            xd, vd = 0.0, 0.0
+            for k in range(kept[lev]):
+                tr[k] = (regular[lev, 0, k] * zr[k] - regular[lev, 1, k] * zi[k] + regular[lev, 2, k] * f0
+                         + regular[lev, 4, k] * df + regular[lev, 6, k] * wa + regular[lev, 8, k] * w1
+                         + 2.0 * regular[lev, 10, k] * w2)
+                ti[k] = (regular[lev, 0, k] * zi[k] + regular[lev, 1, k] * zr[k] + regular[lev, 3, k] * f0
+                         + regular[lev, 5, k] * df + regular[lev, 7, k] * wa + regular[lev, 9, k] * w1
+                         + 2.0 * regular[lev, 11, k] * w2)
+                xd += mesh_rows[lev, 0, 0, k] * tr[k] - mesh_rows[lev, 1, 0, k] * ti[k]
+                vd += mesh_rows[lev, 0, 1, k] * tr[k] - mesh_rows[lev, 1, 1, k] * ti[k]
+            rest = p0 + dp * 1.0 - base
+            q, t = _sample(papp - rest, n)
+            ga = gaps[0, q] + t * (gaps[0, q + 1] - gaps[0, q])
+            q, t = _sample(rest - prec, n)
+            gr = gaps[1, q] + t * (gaps[1, q + 1] - gaps[1, q])
+            want, fend = _law(xd - ea - de * 1.0, vd - rate, kon, kapp, ga, krec, gr, cmesh)
+            if want == mode:
+                fast = True
+                for k in range(kept[lev]):
+                    zr[k], zi[k] = tr[k], ti[k]
+        if not fast:
+            turn, seg, mode, lev, fend = _contact_step(
+                p0, dp, hstep, f0, df, ea, de, h, turn, seg, mode, lev, breaks, nseg, period, segments, gaps,
+                cmesh, level_of, lam, forcing, te_forcing, kg, cm, vecs, inv, kept, pairs, mesh_rows, zr, zi, tr, ti,
+                full, x)
         for r in range(out.shape[1]):
             y = 0.0
             for k in range(kept[lev]):
-                y += o[0, r, k] * zr[k] - o[1, r, k] * zi[k]
+                y += out_rows[lev, 0, r, k] * zr[k] - out_rows[lev, 1, r, k] * zi[k]
             out[i, r] = y - last[r]
             last[r] = y
-        force[i] = fend  # the law's force at the step's end, where its mode was last checked
+        force[i] = fend
     cursor[0], cursor[1], cursor[2] = turn, seg, mode
 
 

@@ -40,7 +40,7 @@ from types import ModuleType
 import numba
 from numba.core import config, event
 
-__all__ = ["entry_kernel", "generated_module", "kernel_dir"]
+__all__ = ["announce_compile_for_workers", "entry_kernel", "generated_module", "kernel_dir", "quiet_worker"]
 
 
 def kernel_dir() -> Path:
@@ -112,6 +112,10 @@ def generated_module(name: str, source: str) -> tuple[ModuleType, bool]:
     return module, True
 
 
+NOTICE = ("gear-env: compiling the numerical kernels (about a minute of CPU, once per version of the package: "
+          "later processes load them from numba's disk cache)")
+
+
 class _CompileNotice(event.Listener):
     """Says once per process, on stderr, that a cached gear_env kernel is being compiled (a cache miss)."""
 
@@ -124,11 +128,24 @@ class _CompileNotice(event.Listener):
         if self.said or not module.startswith("gear_env") or dispatcher.stats.cache_path is None:
             return
         self.said = True
-        print("gear-env: compiling the numerical kernels (10-30 s, once: later processes load them from "
-              "numba's disk cache)", file=sys.stderr, flush=True)
+        print(NOTICE, file=sys.stderr, flush=True)
 
     def on_end(self, ev):
         pass
 
 
-event.register("numba:compile", _CompileNotice())
+_NOTICE = _CompileNotice()
+event.register("numba:compile", _NOTICE)
+
+
+def announce_compile_for_workers() -> None:
+    """Before starting worker processes: say the notice here, once, if this version's cache is still empty,
+    and never in the workers (``quiet_worker``), which would each say it."""
+    if not any(kernel_dir().rglob("*.nbi")):  # numba files them under folders named after the sources
+        _NOTICE.said = True
+        print(NOTICE, file=sys.stderr, flush=True)
+
+
+def quiet_worker() -> None:
+    """In a worker process: its compiling was announced by the process that started it."""
+    _NOTICE.said = True

@@ -39,8 +39,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
+from gear_env.physics.kernels import entry_kernel
 from gear_env.physics.params import check_range
 from gear_env.serialize import Serializable
 
@@ -182,9 +182,9 @@ class SensorPath(Serializable):
         if self.bearing_noise_dB is not None:
             level = float(np.sqrt(np.mean(signal[lead:] ** 2))) * 10.0 ** (self.bearing_noise_dB / 20.0)
             signal = signal + level * rng.standard_normal(signal.size)
-        source = signal
-        for r in self.resonances:
-            signal = signal + r.gain * _bandpass(source, r, fs_Hz)
+        if self.resonances:
+            coefficients = np.array([(*_bandpass(r, fs_Hz), r.gain) for r in self.resonances])
+            signal = _resonance_bank(np.ascontiguousarray(signal, dtype=float), coefficients)
         signal = self.gain * signal[lead:]
         n = signal.size
         rms = float(np.sqrt(np.mean(signal**2)))
@@ -208,16 +208,36 @@ class SensorPath(Serializable):
         return signal
 
 
-def _bandpass(x: np.ndarray, r: Resonance, fs_Hz: float) -> np.ndarray:
-    """The resonance's band-pass from rest: bw s / (s^2 + bw s + w^2) through the bilinear transform
-    s = 2 fs (z - 1) / (z + 1), w pre-warped so that the unit-gain peak lands on f_i exactly."""
+def _bandpass(r: Resonance, fs_Hz: float) -> tuple[float, float, float]:
+    """(b0, a1, a2): the resonance's band-pass bw s / (s^2 + bw s + w^2) through the bilinear transform
+    s = 2 fs (z - 1) / (z + 1), w pre-warped so that the unit-gain peak lands on f_i exactly; its numerator
+    is b0 (1 - z^-2), its denominator 1 + a1 z^-1 + a2 z^-2."""
     k = 2.0 * fs_Hz
     w = k * math.tan(math.pi * r.frequency_Hz / fs_Hz)
     bw = 2.0 * r.damping_ratio * w
     a0 = k * k + bw * k + w * w
-    b = np.array([bw * k, 0.0, -bw * k]) / a0
-    a = np.array([1.0, 2.0 * (w * w - k * k) / a0, (k * k - bw * k + w * w) / a0])
-    return scipy.signal.lfilter(b, a, x)
+    return bw * k / a0, 2.0 * (w * w - k * k) / a0, (k * k - bw * k + w * w) / a0
+
+
+@entry_kernel()
+def _resonance_bank(x, coefficients):
+    """x plus each resonance's gain times its band-pass of x from rest (rows of ``coefficients``: b0, a1, a2,
+    gain), in one pass: the transposed direct form II and the order of scipy's ``lfilter``, so the same bits
+    as filtering x once per resonance and summing in the rows' order."""
+    n_res = coefficients.shape[0]
+    z = np.zeros((n_res, 2))
+    out = np.empty_like(x)
+    for i in range(x.size):
+        xn = x[i]
+        acc = xn
+        for j in range(n_res):
+            b0, a1, a2, gain = coefficients[j, 0], coefficients[j, 1], coefficients[j, 2], coefficients[j, 3]
+            y = z[j, 0] + b0 * xn
+            z[j, 0] = z[j, 1] + xn * 0.0 - y * a1
+            z[j, 1] = xn * -b0 - y * a2
+            acc = acc + gain * y
+        out[i] = acc
+    return out
 
 
 def _pink(n: int, rng: np.random.Generator) -> np.ndarray:
