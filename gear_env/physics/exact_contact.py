@@ -244,7 +244,7 @@ def _law(x, v, kon, kapp, ga, krec, gr, cm):
     return mode, f
 
 
-@numba.njit(fastmath={"contract"})
+@numba.njit(fastmath={"contract"}, inline="always")
 def _desired(x, v, rest, seg, segments, gaps, cm):
     """``_law`` at phase ``rest`` within the period on segment ``seg``."""
     return _law(x, v, segments[0, seg], segments[1, seg], _gap(gaps, 0, segments[2, seg] - rest), segments[3, seg],
@@ -334,7 +334,7 @@ def _advance(zr, zi, tr, ti, lev, sa, sb, hstep, f0, df, ea, de, p0, dp, base, s
         tr[k], ti[k] = z.real, z.imag
 
 
-@numba.njit(fastmath={"contract"})
+@numba.njit(fastmath={"contract"}, inline="always")
 def _switch(zr, zi, old, new, vecs, inv, kept, pairs, full, x):
     """Carry the state from level ``old``'s eigenbasis into level ``new``'s (through the physical state)."""
     m = full.size
