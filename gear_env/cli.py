@@ -161,12 +161,15 @@ def _spread(values: list[float] | None, unit: str = "") -> str:
 
 def _dataset_info(args: argparse.Namespace) -> int:
     from gear_env.data import summary
+    from gear_env.progress import progress_bar
 
-    info = summary(args.dataset)
+    with progress_bar("reading labels", unit="array") as progress:
+        info = summary(args.dataset, progress=progress)
     if args.verify:
         from gear_env.data import Store
 
-        info["problems"] = Store.open(args.dataset).verify()
+        with progress_bar("verifying", unit="chunk") as progress:
+            info["problems"] = Store.open(args.dataset).verify(progress=progress)
     if args.json:
         print(json.dumps(info, indent=2))
         return 1 if info.get("problems") else 0

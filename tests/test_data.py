@@ -438,3 +438,22 @@ def test_checksums_that_are_gone_or_do_not_cover_the_arrays_are_refused(quick_on
     assert "validation chunk 1: its checksums do not cover labels/severity (an emptied or edited entry)" in err
     with pytest.raises(ValueError, match="validation chunk 0: its checksums do not cover"):
         GearDataset(emptied, "validation", feature="spectrum")
+
+
+def test_info_and_verify_report_progress_to_the_end(quick_one_worker, capsys):
+    """``summary`` reports each label array it reads and ``verify`` each chunk, counting up to their totals
+    (splits x label fields; every chunk of every split); the CLI shows them as progress bars on stderr and
+    still ends with its verdict on stdout."""
+    store = Store.open(quick_one_worker)
+    calls: list[tuple[int, int]] = []
+    summary(quick_one_worker, progress=lambda done, total: calls.append((done, total)))
+    n_splits = len(store.manifest["splits"])
+    assert calls[-1] == (n_splits * len(LABEL_FIELDS),) * 2 and [d for d, _ in calls] == sorted(d for d, _ in calls)
+    calls.clear()
+    assert store.verify(progress=lambda done, total: calls.append((done, total))) == []
+    chunks = sum(-(-size // store.manifest["chunk_size"]) for size in store.manifest["splits"].values())
+    assert calls[0] == (0, chunks) and calls[-1] == (chunks, chunks)
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+    assert main(["dataset", "info", str(quick_one_worker), "--verify"]) == 0
+    out, err = capsys.readouterr()
+    assert "verifying" in err and "reading labels" in err and out.rstrip().endswith("matches its checksums")

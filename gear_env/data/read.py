@@ -222,8 +222,11 @@ def open_split(path: str | Path, split: str) -> DatasetSplit:
     return DatasetSplit(path, split)
 
 
-def summary(path: str | Path) -> dict[str, Any]:
-    """Sizes, completeness, class balance, load families and severities, per split (written chunks only)."""
+def summary(path: str | Path, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Sizes, completeness, class balance, load families and severities, per split (written chunks only).
+
+    ``progress(done, total)`` is called as the label arrays are read (splits x fields), if given.
+    """
     store = Store.open(path)
     m = store.manifest
     missing = store.missing_chunks()
@@ -234,7 +237,11 @@ def summary(path: str | Path) -> dict[str, Any]:
     for split, size in m["splits"].items():
         g = store.root[split]
         written = np.repeat(g["written"][:], cs)[:size]
-        labels = {field: g[f"labels/{field}"][:][written] for field in LABEL_FIELDS}
+        labels = {}
+        for field in LABEL_FIELDS:
+            labels[field] = g[f"labels/{field}"][:][written]
+            if progress:
+                progress(len(out["splits"]) * len(LABEL_FIELDS) + len(labels), len(m["splits"]) * len(LABEL_FIELDS))
         faulty = labels["severity"][labels["faulty"]]
         out["splits"][split] = {
             "size": size,

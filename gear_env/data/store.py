@@ -26,6 +26,7 @@ import datetime
 import hashlib
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -269,8 +270,10 @@ class Store:
         g["checksums"][chunk] = json.dumps({name: _digest(value) for name, value in sorted(arrays.items())})
         g["written"][chunk] = True  # last: only now does the chunk count
 
-    def verify(self, splits: list[str] | None = None) -> list[str]:
-        """Every problem of the stored chunks, one line each (an empty list: all intact).
+    def verify(self, splits: list[str] | None = None, progress: Callable[[int, int], None] | None = None
+               ) -> list[str]:
+        """Every problem of the stored chunks, one line each (an empty list: all intact); ``progress(done,
+        total)`` is called after each chunk, if given.
 
         Each written chunk's arrays are read back and compared with the checksums written with them: a
         damaged, truncated or deleted chunk file of any array (features, signals, labels, scenarios) is
@@ -285,7 +288,10 @@ class Store:
             missing = {s: n for s, n in self.missing_chunks().items() if n}
             problems.append(f"{self.path}: incomplete: the build has not finished ({missing} chunks not written); "
                             "rerun the build command to finish it")
-        for split in splits or list(manifest["splits"]):
+        splits = splits or list(manifest["splits"])
+        total = sum(-(-manifest["splits"][split] // cs) for split in splits)
+        done = 0
+        for split in splits:
             g = self.root[split]
             if "checksums" not in g:
                 problems.append(f"{self.path}: {split}: no checksums (deleted, or built by a gear-env that did not "
@@ -296,6 +302,9 @@ class Store:
                         if hasattr(node, "shape") and name not in ("written", "checksums")}
             written, sums = g["written"][:], g["checksums"][:]
             for chunk in range(written.size):
+                if progress:
+                    progress(done, total)
+                done += 1
                 where = f"{self.path}: {split} chunk {chunk}"
                 if not written[chunk]:
                     if complete:
@@ -321,6 +330,8 @@ class Store:
                         continue
                     if not ok:
                         problems.append(f"{where}: {name} is damaged (its checksum differs)")
+        if progress:
+            progress(total, total)
         return problems
 
 
