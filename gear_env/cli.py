@@ -9,6 +9,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from gear_env.files import check_output_file, parse_json, read_text
+
 __all__ = ["main"]
 
 
@@ -41,13 +43,12 @@ def _simulate(args: argparse.Namespace) -> int:
     from gear_env.simulation import simulate
 
     path = Path(args.scenario)
+    text = read_text(path, "SCENARIO")
     try:
-        scenario = Scenario.from_json(path.read_text())
-    except ValueError as err:  # malformed JSON or fields, undecodable bytes: name the file
+        scenario = Scenario.from_json(text)
+    except ValueError as err:  # malformed JSON or fields: name the file
         raise ValueError(f"{path}: {err}") from None
-    out = Path(args.out)
-    if out.is_dir():
-        raise ValueError(f"--out = {out} is a folder: give the .npz file to write")
+    out = check_output_file(args.out, "--out")
     out.parent.mkdir(parents=True, exist_ok=True)
     # The file is written next to the target, then renamed: a crash never leaves a half-written file. It is
     # created before simulating, so a folder that takes no file fails at once, not after the simulation.
@@ -93,10 +94,11 @@ def _sample(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed = {args.seed} must be >= 0")
     sampler = ScenarioSampler()
     if args.sampler:
+        fields = parse_json(read_text(args.sampler, "--sampler"), f"--sampler = {args.sampler}")
         try:
-            sampler = ScenarioSampler.from_dict(json.loads(Path(args.sampler).read_text()))
-        except ValueError as err:  # malformed JSON (json's error is a ValueError) or fields: name the file
-            raise ValueError(f"--sampler {args.sampler}: {err}") from None
+            sampler = ScenarioSampler.from_dict(fields)
+        except ValueError as err:  # its fields: name the file
+            raise ValueError(f"--sampler = {args.sampler}: {err}") from None
     rng = np.random.default_rng(args.seed)
     out = _out_folder(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -111,9 +113,10 @@ def _dataset_build(args: argparse.Namespace) -> int:
     from gear_env.data import build_dataset
     from gear_env.progress import progress_bar
 
+    budget = {} if args.max_cpu_hours is None else {"max_cpu_hours": args.max_cpu_hours}
     with progress_bar(Path(args.recipe).stem) as progress:
         store = build_dataset(args.recipe, args.out, workers=args.workers, scheduler=args.scheduler,
-                              overwrite=args.overwrite, progress=progress)
+                              overwrite=args.overwrite, progress=progress, **budget)
     print(f"{store.path}: complete = {store.complete} ({store.manifest['splits']})")
     return 0
 
@@ -163,13 +166,24 @@ def _dataset_info(args: argparse.Namespace) -> int:
     from gear_env.data import summary
     from gear_env.progress import progress_bar
 
-    with progress_bar("reading labels", unit="array") as progress:
-        info = summary(args.dataset, progress=progress)
-    if args.verify:
+    problems = None
+    if args.verify:  # first: a damaged label array would stop the summary before anything is verified
         from gear_env.data import Store
 
         with progress_bar("verifying", unit="chunk") as progress:
-            info["problems"] = Store.open(args.dataset).verify(progress=progress)
+            problems = Store.open(args.dataset).verify(progress=progress)
+    try:
+        with progress_bar("reading labels", unit="array") as progress:
+            info = summary(args.dataset, progress=progress)
+    except ValueError:
+        if not problems:
+            raise
+        for problem in problems:  # what verify found is why
+            print(f"gear-env: {problem}", file=sys.stderr)
+        print(f"gear-env: {len(problems)} problems: rebuild the dataset", file=sys.stderr)
+        return 1
+    if problems is not None:
+        info["problems"] = problems
     if args.json:
         print(json.dumps(info, indent=2))
         return 1 if info.get("problems") else 0
@@ -460,8 +474,10 @@ def main(argv: list[str] | None = None) -> int:
     build.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     build.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
     build.add_argument("--overwrite", action="store_true",
-                       help="replace what DIR holds (a dataset of another recipe, other files) once the new one is "
-                       "complete; until then it stays as it is")
+                       help="replace the dataset DIR holds (of another recipe, or damaged) once the new one is "
+                       "complete; until then it stays as it is; a folder of other files is never replaced")
+    build.add_argument("--max-cpu-hours", type=float, default=None,
+                       help="refuse a recipe estimated to take more CPU-hours than this (default: 1000)")
     build.set_defaults(func=_dataset_build)
     info = dsub.add_parser("info", help="describe a dataset: sizes, balance, loads, severities, completeness",
                            formatter_class=raw, epilog="examples:\n  gear-env dataset info results/data/quick --json\n"
@@ -500,6 +516,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gear-env: error: {err.filename}: {err.strerror}" if named else f"gear-env: error: {err}",
               file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("gear-env: interrupted (a dataset build keeps the chunks it wrote: rerun it to resume)", file=sys.stderr)
+        return 130
     except MemoryError:
         print("gear-env: error: out of memory: the run needs more than this machine has (shorten the duration, "
               "lower the sample rate or use fewer scenarios at once)", file=sys.stderr)

@@ -255,8 +255,11 @@ def plan(model_record: dict[str, Any], fs_Hz: float, teeth: tuple[int, int]) -> 
     if kind not in FEATURE_KINDS:
         raise ValueError(f"the model's feature kind {kind!r} is unknown; known: {list(FEATURE_KINDS)}")
     fs0 = float(sig["sample_rate_Hz"])
+    if kind not in ANGLE_KINDS and params.get("fs_Hz") != fs0:  # save_model writes the rate in both
+        raise ValueError(f"the model's feature_params.fs_Hz = {params.get('fs_Hz')!r} must equal its "
+                         f"signal.sample_rate_Hz = {fs0:g}: an edited record; retrain or restore it")
     try:  # the feature as trained: an edited record's parameters are named before anything is computed from them
-        from_dict(FEATURE_KINDS[kind], params if kind in ANGLE_KINDS else {"fs_Hz": fs0} | params)
+        from_dict(FEATURE_KINDS[kind], params)
     except (ValueError, TypeError) as err:
         raise ValueError(f"the model's feature_params do not build its {kind!r} feature at its training rate "
                          f"{fs0:g} Hz: {err}") from None

@@ -29,6 +29,11 @@ MAT (v4 to v7)            ``scipy.io.loadmat``: numeric variables as for NPZ (co
                           vectors are 1-D). v7.3 files are HDF5, refused: save with ``-v7``.
 ========================  ===============================================================
 
+Compressed content (gzip, NPZ members) and text are read up to
+``MAX_RECORD_BYTES`` (512 MiB): past it a record is refused before it is
+expanded, so a small file that decompresses without end (a "zip bomb") costs
+nothing; a longer record is read as NPY, or split.
+
 A value that is not finite (NaN, inf, an overflowing number) is refused,
 naming the file, the channel and the first bad sample, for the channels
 asked for (``channels=``; all of them by default): a dead channel next to
@@ -48,7 +53,13 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FORMATS", "RATE_NAMES", "Record", "read_record"]
+from gear_env.files import regular_file
+
+__all__ = ["FORMATS", "MAX_RECORD_BYTES", "RATE_NAMES", "Record", "read_record"]
+
+MAX_RECORD_BYTES = 512 << 20
+"""The most bytes of decompressed content (gzip, NPZ) or text a record may hold: parsing text takes about
+ten times its size in memory."""
 
 FORMATS = ("CSV/TXT/TSV/DAT (.csv, .txt, .tsv, .dat; comma, semicolon, tab or space delimited; also gzipped, "
            ".csv.gz)", "NPY (.npy)", "NPZ (.npz)", "WAV (.wav)", "MATLAB v4-v7 (.mat)")
@@ -131,9 +142,7 @@ def read_record(path: str | Path, *, what: str = "SIGNAL", channels: Sequence[in
         ValueError: a missing file, an unknown format, an unreadable or non-numeric content, a ragged
             table, a missing channel or a non-finite value; the message names the file.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{what} = {path} does not exist" if not path.exists() else f"{what} = {path} is not a file")
+    path = regular_file(path, what)
     raw = path.read_bytes()
     try:
         record = _parse(path, raw)
@@ -191,10 +200,15 @@ def _parse(path: Path, raw: bytes, named: Path | None = None) -> Record:
     if kind == "gzip":
         # The format inside: by the name without .gz (record.csv.gz), or by the content's leading bytes
         # (record.gz); a gzipped file named as its content (record.csv) is read as that.
-        return _parse(path, gzip.decompress(raw), path.with_suffix("") if path.suffix.lower() == ".gz" else path)
+        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as stream:
+            content = stream.read(MAX_RECORD_BYTES + 1)
+        _check_size(path, len(content), "decompressed")
+        return _parse(path, content, path.with_suffix("") if path.suffix.lower() == ".gz" else path)
     if kind == "npy":
         return _from_array(path, np.load(io.BytesIO(raw), allow_pickle=False), "an NPY record")
     if kind == "npz":
+        with zipfile.ZipFile(io.BytesIO(raw)) as members:  # sizes before expanding any of them
+            _check_size(path, sum(m.file_size for m in members.infolist()), "decompressed")
         with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
             variables = {k: npz[k] for k in npz.files}
         if _SIMULATED <= set(variables):
@@ -207,6 +221,7 @@ def _parse(path: Path, raw: bytes, named: Path | None = None) -> Record:
     if kind == "text":
         if b"\x00" in raw[:4096]:
             raise ValueError(f"{path}: binary content where a text table (CSV) is expected")
+        _check_size(path, len(raw), "as text")
         try:
             text = raw.decode("utf-8-sig")
         except UnicodeDecodeError:
@@ -214,6 +229,12 @@ def _parse(path: Path, raw: bytes, named: Path | None = None) -> Record:
         return _from_text(path, text)
     raise ValueError(f"{path}: unsupported format {''.join(_suffixes(path)) or 'without a suffix'}; supported: "
                      f"{'; '.join(FORMATS)}")
+
+
+def _check_size(path: Path, size: int, how: str) -> None:
+    if size > MAX_RECORD_BYTES:
+        raise ValueError(f"{path}: the record holds more than {MAX_RECORD_BYTES >> 20} MiB {how} (the cap on a "
+                         "record's size, gear_env.records.MAX_RECORD_BYTES): save it as NPY, or split it")
 
 
 def _from_array(path: Path, data: np.ndarray, what: str, names: tuple[str, ...] | None = None,
@@ -306,11 +327,13 @@ def _from_mat(path: Path, raw: bytes) -> Record:
     if header.startswith(b"MATLAB 7.3") or raw[512:520] == _HDF5_MAGIC or raw.startswith(_HDF5_MAGIC):
         raise ValueError(f"{path}: a MATLAB v7.3 file (HDF5), which scipy.io.loadmat does not read; save it "
                          "with save(FILE, VARIABLES, '-v7') in MATLAB (or Octave), or as CSV")
+    from scipy.io.matlab import MatReadError
+
     try:
         variables = loadmat(io.BytesIO(raw))
     except NotImplementedError as err:  # loadmat's answer to v7.3
         raise ValueError(f"{path}: {err}; save it with save(FILE, VARIABLES, '-v7')") from None
-    except (ValueError, TypeError) as err:
+    except (ValueError, TypeError, MatReadError) as err:  # MatReadError: a truncated or damaged file
         raise ValueError(f"{path}: not a MAT file scipy.io.loadmat reads ({err})") from None
     return _from_variables(path, {k: v for k, v in variables.items() if not k.startswith("__")}, "MAT")
 

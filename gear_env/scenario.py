@@ -389,11 +389,9 @@ class Scenario(Serializable):
         """Parse ``to_json`` output; malformed JSON or fields raise ``ValueError``."""
         if not isinstance(text, str | bytes):
             raise ValueError(f"scenario JSON = {text!r} must be a str (Scenario.to_json output)")
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise ValueError(f"scenario JSON is malformed: {err}") from None
-        return cls.from_dict(data)
+        from gear_env.files import parse_json
+
+        return cls.from_dict(parse_json(text, "scenario JSON"))
 
 
 @functools.lru_cache(maxsize=512)

@@ -195,7 +195,8 @@ def test_a_model_record_missing_keys_is_named(tmp_path, record, capsys):
     assert "config.json lacks config.input_shape: not a record save_model wrote" in _cli_error(
         _diagnose(record, model), capsys)
     (model / "config.json").write_text("{not json")
-    assert "config.json is not the JSON save_model writes" in _cli_error(_diagnose(record, model), capsys)
+    assert "config.json (the record save_model writes) is malformed JSON" in _cli_error(
+        _diagnose(record, model), capsys)
 
 
 @pytest.mark.parametrize(("section", "key", "value", "message"), [
@@ -205,17 +206,21 @@ def test_a_model_record_missing_keys_is_named(tmp_path, record, capsys):
     ("signal", "teeth", [0, 40], "signal.teeth = [0, 40] must be two tooth counts"),
     ("config", "input_shape", [1, 0], "config.input_shape = [1, 0] must be 2 or 3 positive integers"),
     ("config", "classes", ["healthy"], "config.classes = ['healthy'] must be 2 or more distinct class names"),
-    ("signal", "feature_params", {"kind": "spectrum", "band_Hz": [8000.0, 0.0]},
+    ("signal", "feature_params", {"kind": "spectrum", "fs_Hz": 20000.0, "band_Hz": [8000.0, 0.0]},
      "the model's feature_params do not build its 'spectrum' feature at its training rate 20000 Hz: "
      "Spectrum.band_Hz[1] = 0.0 is outside the allowed range (8000, 10000]"),
+    ("signal", "feature_params", {"kind": "spectrum", "fs_Hz": 20000.0, "segment_length": 10**9},
+     "the signal has 5000 samples, fewer than segment_length = 1000000000"),
+    ("signal", "feature_params", {"kind": "spectrum"},
+     "the model's feature_params.fs_Hz = None must equal its signal.sample_rate_Hz = 20000"),
 ])
 def test_an_edited_model_record_value_is_named(tmp_path, record, capsys, section, key, value, message):
     """Every value a diagnosis reads from config.json is checked before it is used (no ZeroDivisionError)."""
     model = tmp_path / "model"
     model.mkdir()
     config = {"config": {"input_shape": [1, 257], "classes": ["healthy", "faulty"]},
-              "signal": {"feature_params": {"kind": "spectrum"}, "sample_rate_Hz": 20000.0, "teeth": [20, 40],
-                         "window_samples": 5000}}
+              "signal": {"feature_params": {"kind": "spectrum", "fs_Hz": 20000.0}, "sample_rate_Hz": 20000.0,
+                         "teeth": [20, 40], "window_samples": 5000}}
     config[section][key] = value
     (model / "config.json").write_text(json.dumps(config))
     from gear_env.learn.saved import weight_shapes
@@ -285,7 +290,7 @@ def test_garbage_scenario_and_sampler_files_are_named(content, tmp_path, capsys)
     bad = tmp_path / "bad.json"
     bad.write_bytes(content)
     assert f"{bad}: " in _cli_error(["simulate", str(bad), "--out", str(tmp_path / "r.npz")], capsys)
-    assert f"--sampler {bad}: " in _cli_error(["sample", "--n", "1", "--seed", "0", "--sampler", str(bad), "--out",
+    assert f"--sampler = {bad}" in _cli_error(["sample", "--n", "1", "--seed", "0", "--sampler", str(bad), "--out",
                                                str(tmp_path / "s")], capsys)
 
 
@@ -301,7 +306,7 @@ def test_vector_env_actions_of_the_wrong_shape_are_refused():
 
 CLI_CASES = [
     # (argv, with FILE for an existing file, message fragment)
-    (["simulate", "missing.json", "--out", "r.npz"], "missing.json: No such file or directory"),
+    (["simulate", "missing.json", "--out", "r.npz"], "SCENARIO = missing.json does not exist"),
     (["sample", "--n", "1", "--seed", "0", "--out", "FILE"], "--out = FILE is a file: give the folder"),
     (["benchmark", "--out", "FILE"], "--out = FILE is a file: give the folder"),
     (["reproduce", "--out", "FILE"], "--out = FILE is a file: give the folder"),

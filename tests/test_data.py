@@ -222,9 +222,12 @@ def test_bad_out_targets_are_refused(quick_one_worker, tmp_path, capsys):
     other = tmp_path / "other"
     other.mkdir()
     (other / "notes.txt").write_text("mine")
-    assert main(["dataset", "build", str(QUICK), "--out", str(other)]) == 2
-    assert "exists and is not a gear-env dataset" in capsys.readouterr().err
-    assert (other / "notes.txt").read_text() == "mine"
+    for overwrite in ([], ["--overwrite"]):  # the user's files are never replaced
+        assert main(["dataset", "build", str(QUICK), "--out", str(other), *overwrite]) == 2
+        assert (f"--out = {other} holds files that are not a gear-env dataset; --overwrite replaces only a dataset"
+                in capsys.readouterr().err)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "other"]
+        assert (other / "notes.txt").read_text() == "mine"
     changed = tmp_path / "changed.toml"
     changed.write_text(QUICK.read_text().replace("seed = 0", "seed = 1"))
     with pytest.raises(ValueError, match=r"holds a dataset built from a different recipe \('quick'"):
@@ -314,18 +317,15 @@ def test_the_wheel_ships_the_recipes_and_the_benchmark_finds_them_outside_the_ch
 
 
 def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_one_worker, tmp_path, monkeypatch):
-    """--overwrite builds beside the old content and swaps only on success: a build that fails part-way
-    leaves the old dataset (or a folder of other files) complete and readable, and the next run resumes the
-    staged store and then replaces it."""
+    """--overwrite builds beside the old dataset and swaps only on success: a build that fails part-way
+    leaves the old dataset complete and readable, and the next run resumes the staged store and then
+    replaces it."""
     import shutil
 
     import gear_env.data.build as build
 
     old = tmp_path / "old"
     shutil.copytree(quick_one_worker, old)
-    other = tmp_path / "other"
-    other.mkdir()
-    (other / "notes.txt").write_text("mine")
     changed = tmp_path / "changed.toml"
     changed.write_text(QUICK.read_text().replace("seed = 0", "seed = 1"))
     real, calls = build.compute_chunk, []
@@ -339,12 +339,9 @@ def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_on
     monkeypatch.setattr(build, "compute_chunk", failing)
     # The failed chunk reported before the finished ones (the order as_completed may give): they are kept.
     monkeypatch.setattr(build.cf, "as_completed", lambda futures: sorted(futures, key=lambda f: f.exception() is None))
-    for target in (old, other):
-        calls.clear()
-        with pytest.raises(RuntimeError, match="worker lost"):
-            build_dataset(changed, target, workers=1, overwrite=True)
+    with pytest.raises(RuntimeError, match="worker lost"):
+        build_dataset(changed, old, workers=1, overwrite=True)
     assert Store.open(old).manifest["seed"] == 0 and Store.open(old).complete
-    assert (other / "notes.txt").read_text() == "mine"
     staged = Store.open(tmp_path / ".old.gear-env-build")
     assert not staged.complete and staged.manifest["seed"] == 1
     monkeypatch.setattr(build, "compute_chunk", real)
@@ -353,7 +350,7 @@ def test_overwrite_keeps_what_was_there_until_the_new_store_is_complete(quick_on
     store = build_dataset(changed, old, workers=1, overwrite=True, progress=lambda d, t: done.append(d))
     assert done[0] > 0  # resumed: the first chunk staged before the failure is kept
     assert store.path == old and store.complete and Store.open(old).manifest["seed"] == 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.gear-env-build", "changed.toml", "old", "other"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["changed.toml", "old"]
 
 
 def test_one_build_per_folder(quick_one_worker, tmp_path, capsys):

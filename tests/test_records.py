@@ -205,5 +205,5 @@ def test_channels_by_name_or_index_and_missing_ones(tmp_path):
         r.select(["x1", "0"])
     with pytest.raises(ValueError, match=r"SIGNAL = .*missing.csv does not exist"):
         read_record(tmp_path / "missing.csv")
-    with pytest.raises(ValueError, match=r"--shaft-speed = .* is not a file"):
+    with pytest.raises(ValueError, match=r"--shaft-speed = .* is a folder, not a regular file"):
         read_record(tmp_path, what="--shaft-speed")

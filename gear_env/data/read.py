@@ -24,8 +24,9 @@ FAULT_CLASSES = ("healthy", *FAULT_KINDS)
 """Class order of the ``fault_type`` target: healthy, crack, spall, breakage, wear."""
 
 
-_VERIFIED: set[tuple[Path, str]] = set()
-"""Splits whose chunks this process has checked against their checksums."""
+_VERIFIED: dict[tuple[Path, str], tuple] = {}
+"""Split -> the fingerprint (``Store.fingerprint``) of its files when this process last checked them against
+their checksums: a split whose files changed since (size or modification time) is checked again."""
 
 
 class DatasetSplit:
@@ -44,16 +45,16 @@ class DatasetSplit:
         if require_complete and not self.store.complete:
             raise ValueError(f"the dataset {path} is not completely built ({self.store.missing_chunks()} chunks "
                              "missing); rerun the build command to finish it, or pass require_complete=False")
-        # Each chunk read back against its checksums, once per process and split: a damaged store, or one
-        # whose checksums are gone or do not cover its arrays, is refused, never served.
-        key = (Path(path).resolve(), split)
-        if key not in _VERIFIED:
+        # Each chunk read back against its checksums, once per process and split until its files change: a
+        # damaged store, or one whose checksums are gone or do not cover its arrays, is refused, never served.
+        key, fingerprint = (Path(path).resolve(), split), self.store.fingerprint(split)
+        if _VERIFIED.get(key) != fingerprint:
             problems = [p for p in self.store.verify([split]) if require_complete or ": incomplete: " not in p]
             if problems:
                 more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
                 raise ValueError("the dataset is damaged: " + "; ".join(problems[:3]) + more +
                                  "; rebuild it (`gear-env dataset info --verify` lists every problem)")
-            _VERIFIED.add(key)
+            _VERIFIED[key] = fingerprint
         self.name = split
         self.group = self.store.root[split]
 
@@ -239,7 +240,12 @@ def summary(path: str | Path, progress: Callable[[int, int], None] | None = None
         written = np.repeat(g["written"][:], cs)[:size]
         labels = {}
         for field in LABEL_FIELDS:
-            labels[field] = g[f"labels/{field}"][:][written]
+            try:
+                labels[field] = g[f"labels/{field}"][:][written]
+            except Exception as err:  # noqa: BLE001 - whatever the codec or store raises, named here
+                raise ValueError(f"{path}: {split}/labels/{field} cannot be read ({type(err).__name__}: "
+                                 f"{str(err)[:200]}): the dataset is damaged; gear-env dataset info {path} "
+                                 "--verify lists every problem") from None
             if progress:
                 progress(len(out["splits"]) * len(LABEL_FIELDS) + len(labels), len(m["splits"]) * len(LABEL_FIELDS))
         faulty = labels["severity"][labels["faulty"]]

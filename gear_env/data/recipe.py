@@ -76,6 +76,7 @@ from gear_env.features import (
     SynchronousAverage,
     WignerVille,
 )
+from gear_env.files import read_text
 from gear_env.physics.geometry import GearDesign, MotorNameplate, rig
 from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.physics.rating import Rating
@@ -196,9 +197,9 @@ def load_recipe(path: str | Path) -> Recipe:
     """Read and validate a recipe file, or a shipped recipe by name (``recipe_path``)."""
     path = recipe_path(path)
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise RecipeError(f"{path}: cannot read the recipe: {err.strerror or err}") from None
+        text = read_text(path, "recipe")
+    except ValueError as err:
+        raise RecipeError(str(err)) from None
     return parse_recipe(text, str(path))
 
 

@@ -5,7 +5,9 @@ Layout (``DIR`` is the store)::
     DIR/zarr.json                        root attrs["manifest"]: package version, recipe text and
                                          sha256, seed, feature parameters, shapes, creation time,
                                          windows per machine (a recipe of machines, else null),
-                                         complete (true only when every chunk is written)
+                                         complete (true only when every chunk is written);
+                                         root attrs["checksums"]: SHA-256 of the manifest (but its
+                                         complete/completed) and of every axes array
     DIR/axes/<feature>/<axis>            coordinate values of each feature axis (shared by splits)
     DIR/<split>/features/<feature>       float32 (n, channels, *shape), chunks of chunk_size samples
     DIR/<split>/signals                  float32 (n, channels, samples), if the recipe stores them
@@ -14,6 +16,11 @@ Layout (``DIR`` is the store)::
     DIR/<split>/scenario                 the full scenario JSON of each sample
     DIR/<split>/written                  bool per build chunk, set once the chunk is completely written
                                          (one Zarr chunk each: written atomically by Zarr's local store)
+    DIR/<split>/checksums                per build chunk, JSON of the SHA-256 of each array's chunk
+
+Every file in the store must be a regular file (``Store.open`` refuses a
+FIFO, device or socket, on which a read would block or never end); what a
+reader serves is verified against the checksums first (``DatasetSplit``).
 
 A chunk of the build is exactly one Zarr chunk of every array along the
 sample axis, so training reads whole chunks and parallel writers never share
@@ -23,22 +30,26 @@ a file.
 from __future__ import annotations
 
 import datetime
+import functools
 import hashlib
 import json
+import os
 import shutil
+import stat
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gear_env.data.recipe import Recipe
+from gear_env.data.recipe import Recipe, parse_recipe
 from gear_env.features import featurize
+from gear_env.files import regular_file
 
 if TYPE_CHECKING:
     import zarr
 
-__all__ = ["LABEL_FIELDS", "Store", "tacho_capacity"]
+__all__ = ["LABEL_FIELDS", "Store", "recover_swap", "tacho_capacity"]
 
 LABEL_FIELDS: dict[str, Any] = {
     "faulty": bool,
@@ -88,8 +99,15 @@ def _package_version() -> str:
     return __version__
 
 
-def _probe_shapes(recipe: Recipe) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]]:
-    """Per-sample shape (channels, *feature shape) and axes of every feature, from a probe signal."""
+def probe_shapes(recipe: Recipe) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]]:
+    """Per-sample shape (channels, *feature shape) and axes of every feature, from a probe signal (kept for
+    the last few recipes: the build's estimate and its store ask for the same)."""
+    return _probe(recipe.text)
+
+
+@functools.lru_cache(maxsize=4)
+def _probe(text: str) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]]:
+    recipe = parse_recipe(text)
     sampler = next(iter(recipe.splits.values())).sampler
     n = int(round(sampler.duration_s * sampler.sample_rate_Hz))
     fs = sampler.sample_rate_Hz
@@ -110,9 +128,11 @@ MANIFEST_KEYS = ("package", "package_version", "recipe_name", "recipe_text", "re
 class Store:
     """A dataset folder being built or read."""
 
-    def __init__(self, path: Path, root: zarr.Group):
+    def __init__(self, path: Path, root: zarr.Group, files: dict[str, tuple[int, int]] | None = None):
         self.path = path
         self.root = root
+        self.files = files if files is not None else _files(path)
+        """Relative path -> (size, mtime in ns) of every file in the store when it was opened."""
 
     @property
     def manifest(self) -> dict:
@@ -122,37 +142,57 @@ class Store:
     def open(cls, path: str | Path, mode: str = "r") -> Store:
         """Open an existing dataset (``ValueError`` if ``path`` is not one)."""
         path = Path(path)
-        if not (path / "zarr.json").is_file():
+        if not (path / "zarr.json").exists():
+            old = swap_paths(path)[1]
+            if not path.exists() and old.is_dir():
+                raise ValueError(f"{path} does not exist: an interrupted --overwrite left its old content in {old}; "
+                                 "rerun the build command to finish the swap")
             raise ValueError(f"{path} is not a gear-env dataset (no zarr.json)")
+        regular_file(path / "zarr.json", "the dataset's metadata")
+        files = _files(path)
         import zarr  # here, not at the top: ``import gear_env`` stays free of the storage layer
 
-        root = zarr.open_group(str(path), mode=mode)
-        if "manifest" not in root.attrs:
+        try:
+            root = zarr.open_group(str(path), mode=mode)
+            manifest = root.attrs.get("manifest")
+        except (ValueError, RecursionError, TypeError, KeyError) as err:  # zarr's parse of its JSON
+            raise ValueError(f"{path / 'zarr.json'}: not the Zarr metadata of a gear-env dataset ("
+                             f"{type(err).__name__}: {str(err)[:200]}): damaged or edited; rebuild it") from None
+        if manifest is None:
             raise ValueError(f"{path} is a Zarr store but not a gear-env dataset (no manifest)")
-        manifest = root.attrs["manifest"]
         missing = [k for k in MANIFEST_KEYS if not isinstance(manifest, dict) or k not in manifest]
         if missing:
             raise ValueError(f"{path}: the dataset's manifest lacks {', '.join(missing)}: damaged or edited; rebuild "
                              "it (gear-env dataset build RECIPE --out DIR --overwrite)")
-        return cls(path, root)
+        return cls(path, root, files)
+
+    def fingerprint(self, split: str) -> tuple:
+        """(path, size, mtime) of every file a reader of ``split`` reads (the split, the axes, the root's
+        metadata), as opened: a reader verified against one fingerprint re-verifies when it changes."""
+        return tuple(sorted((name, *v) for name, v in self.files.items()
+                            if name == "zarr.json" or name.startswith((f"{split}/", "axes/"))))
 
     @classmethod
     def create_or_resume(cls, path: Path, recipe: Recipe, *, overwrite: bool) -> Store:
         """The store for ``recipe`` at ``path``: resumed if it was begun from the same recipe.
 
-        With ``overwrite``, a folder that holds anything else is left as it is: the store is built in its
-        staging folder beside it (``staging_path``, resumed there like any store) and takes its place only
-        once complete (``replace``), so a failed or interrupted build loses nothing.
+        With ``overwrite``, a dataset of another recipe (or a damaged one) is left as it is: the new store is
+        built in its staging folder beside it (``staging_path``, resumed there like any store) and takes its
+        place only once complete (``replace``), so a failed or interrupted build loses nothing. A folder
+        that holds anything but a gear-env dataset is never replaced: the user's files are not ours to delete.
         """
         if path.exists() and not path.is_dir():
             raise ValueError(f"--out = {path} is a file, not a dataset folder")
         if path.is_dir() and any(path.iterdir()):
+            if not _is_dataset(path):
+                raise ValueError(f"--out = {path} holds files that are not a gear-env dataset; --overwrite replaces "
+                                 "only a dataset: choose another folder, or empty this one yourself")
             try:
                 existing = cls.open(path, mode="r+")
             except ValueError:
                 if not overwrite:
-                    raise ValueError(f"--out = {path} exists and is not a gear-env dataset; "
-                                     "choose another folder or pass --overwrite to replace it") from None
+                    raise ValueError(f"--out = {path} holds a damaged gear-env dataset; pass --overwrite to replace "
+                                     "it") from None
             else:
                 if existing.manifest["recipe_sha256"] == recipe.sha256:
                     return existing
@@ -179,7 +219,7 @@ class Store:
 
     @classmethod
     def _create(cls, path: Path, recipe: Recipe) -> Store:
-        shapes = _probe_shapes(recipe)
+        shapes = probe_shapes(recipe)
         sampler = next(iter(recipe.splits.values())).sampler
         n = int(round(sampler.duration_s * sampler.sample_rate_Hz))
         path.mkdir(parents=True, exist_ok=True)
@@ -228,15 +268,18 @@ class Store:
             "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
             "complete": False,
         }
+        root.attrs["checksums"] = {"manifest": _manifest_digest(root.attrs["manifest"])} | {
+            name: _digest(np.asarray(root[name][:])) for name in _axes_arrays(root)}
         return cls(path, root)
 
     def replace(self, target: Path) -> Store:
         """Move this complete store (built in ``staging_path(target)``) to ``target``, whose old content goes.
 
-        Two renames in one folder: at no moment is there neither the old content nor the new store.
+        Two renames in one folder: at no moment is there neither the old content nor the new store, and a
+        swap interrupted between them is finished by the next build (``recover_swap``).
         """
-        assert self.complete and self.path == staging_path(target), "only a complete staged store replaces"
-        old = target.with_name(f".{target.name}.gear-env-old")
+        staged, old = swap_paths(target)
+        assert self.complete and self.path == staged, "only a complete staged store replaces"
         shutil.rmtree(old, ignore_errors=True)
         target.rename(old)
         self.path.rename(target)
@@ -279,9 +322,10 @@ class Store:
         damaged, truncated or deleted chunk file of any array (features, signals, labels, scenarios) is
         named, and so is a chunk whose written flag is gone from a store the manifest calls complete, a
         chunk whose checksums do not cover every array of its split (an emptied or edited entry), a split
-        without checksums, and a store whose build has not finished.
+        without checksums, and a store whose build has not finished. The manifest and the axes arrays are
+        checked against the store's own checksums (``root.attrs["checksums"]``), whatever the splits.
         """
-        problems = []
+        problems = self._verify_root()
         manifest = self.manifest  # parsed once: each access reads the store's attributes
         cs, complete = manifest["chunk_size"], manifest["complete"]
         if not complete:
@@ -335,6 +379,31 @@ class Store:
         return problems
 
 
+    def _verify_root(self) -> list[str]:
+        """The problems of the manifest and the axes arrays against the root's checksums."""
+        sums = self.root.attrs.get("checksums")
+        if not isinstance(sums, dict):
+            return [f"{self.path}: no checksums of its manifest and axes (deleted, or built by a gear-env that did "
+                    "not write them): rebuild it"]
+        problems = []
+        if sums.get("manifest") != _manifest_digest(self.manifest):
+            problems.append(f"{self.path}: the manifest is edited or damaged (its checksum differs)")
+        arrays = _axes_arrays(self.root)
+        for name in sorted(set(arrays) | {k for k in sums if k != "manifest"}):
+            if name not in sums:
+                problems.append(f"{self.path}: {name} is not covered by the checksums (an added or renamed array)")
+            elif name not in arrays:
+                problems.append(f"{self.path}: {name} is missing")
+            else:
+                try:
+                    ok = _digest(np.asarray(self.root[name][:])) == sums[name]
+                except Exception as err:  # noqa: BLE001 - whatever the codec raises, named here
+                    problems.append(f"{self.path}: {name} cannot be read ({type(err).__name__}: {err})")
+                    continue
+                if not ok:
+                    problems.append(f"{self.path}: {name} is damaged (its checksum differs)")
+        return problems
+
     def missing_chunks(self) -> dict[str, int]:
         """Split -> number of chunks not yet written."""
         return {split: int((~self.root[f"{split}/written"][:]).sum()) for split in self.manifest["splits"]}
@@ -364,9 +433,88 @@ def _digest(value: np.ndarray) -> str:
     return h.hexdigest()
 
 
+def recover_swap(target: Path) -> str | None:
+    """Finish an ``--overwrite`` swap (``Store.replace``) that was interrupted, saying what was done (None:
+    there was none). Between its renames the target is gone, its old content in the ``old`` folder and the
+    complete new store in the staged one: the new store is moved in; without it, the old content is put
+    back. After them only the old folder is left: it is removed."""
+    staged, old = swap_paths(target)
+    if not old.is_dir():
+        return None
+    if target.exists():
+        shutil.rmtree(old)
+        return f"removed {old}, the old content of {target} that an interrupted --overwrite left behind"
+    try:
+        complete = Store.open(staged).complete
+    except ValueError:
+        complete = False
+    if complete:
+        staged.rename(target)
+        shutil.rmtree(old)
+        return (f"finished an interrupted --overwrite: the complete new dataset moved from {staged} to {target}, "
+                "its old content removed")
+    old.rename(target)
+    return f"an interrupted --overwrite had moved {target} to {old} without a complete new store: put it back"
+
+
+def _is_dataset(path: Path) -> bool:
+    """Whether ``path`` holds a gear-env dataset, even a damaged one: its root metadata names the package."""
+    meta = path / "zarr.json"
+    try:
+        if not stat.S_ISREG(meta.stat().st_mode):
+            return False
+        attrs = json.loads(meta.read_bytes()).get("attributes", {})
+    except (OSError, ValueError, RecursionError, AttributeError):
+        return False
+    manifest = attrs.get("manifest") if isinstance(attrs, dict) else None
+    return isinstance(manifest, dict) and manifest.get("package") == "gear-env"
+
+
+def _manifest_digest(manifest: dict) -> str:
+    """SHA-256 of the manifest as it was created: ``complete`` and ``completed`` change when the build ends."""
+    fixed = {k: v for k, v in manifest.items() if k not in ("complete", "completed")}
+    return hashlib.sha256(json.dumps(fixed, sort_keys=True).encode()).hexdigest()
+
+
+def _axes_arrays(root: zarr.Group) -> list[str]:
+    """The paths of the coordinate arrays (``axes/<feature>/<axis>``)."""
+    if "axes" not in root:
+        return []
+    return sorted(f"axes/{name}" for name, node in root["axes"].members(max_depth=None) if hasattr(node, "shape"))
+
+
+def _files(path: Path) -> dict[str, tuple[int, int]]:
+    """Relative path -> (size, mtime in ns) of every file under ``path``; ``ValueError`` for an entry that
+    is not a regular file or a folder (a read would block on a FIFO, or never end on a device) and for a
+    symbolic link to a folder (which could loop)."""
+    out = {}
+    for folder, dirs, names in os.walk(path):
+        here = Path(folder)
+        for d in dirs:
+            if (here / d).is_symlink():
+                raise ValueError(f"{here / d} is a symbolic link to a folder inside the dataset {path}: copy the "
+                                 "folder in, or rebuild the dataset")
+        for name in names:
+            try:
+                st = (here / name).stat()
+            except OSError as err:
+                raise ValueError(f"{here / name}: {err.strerror or err} (in the dataset {path})") from None
+            if not stat.S_ISREG(st.st_mode):
+                raise ValueError(f"{here / name} is not a regular file (in the dataset {path}): damaged or edited; "
+                                 "rebuild it")
+            out[str((here / name).relative_to(path))] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
 def staging_path(path: Path) -> Path:
     """Where ``--overwrite`` builds the store that replaces ``path``: a hidden folder beside it."""
-    return path.with_name(f".{path.name}.gear-env-build")
+    return swap_paths(path)[0]
+
+
+def swap_paths(path: Path) -> tuple[Path, Path]:
+    """(staged, old): the hidden folders beside ``path`` in which ``--overwrite`` builds the new store and,
+    during the swap, keeps the old content."""
+    return path.with_name(f".{path.name}.gear-env-build"), path.with_name(f".{path.name}.gear-env-old")
 
 
 def _jsonable(params: dict) -> dict:

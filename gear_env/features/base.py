@@ -26,6 +26,8 @@ __all__ = [
     "butter_sos",
     "check_band",
     "check_fs",
+    "MAX_BINS",
+    "MAX_FILTER_ORDER",
     "check_odd_length",
     "check_positive_int",
     "check_scale",
@@ -91,9 +93,21 @@ def as_signals(x: np.ndarray, name: str = "x", min_length: int = 2) -> np.ndarra
     return arr
 
 
-def check_positive_int(owner: str, name: str, value: int) -> None:
+MAX_FILTER_ORDER = 32
+"""Butterworth orders above this are numerically useless (the band-passes here use 4) and absurd ones
+(1e9) would exhaust memory designing the filter."""
+
+MAX_BINS = 1 << 16
+"""The most frequency bins (a WVD's ``n_freqs``) or angle samples per revolution a feature may ask for:
+far finer than any window here resolves, and a bound on what one feature allocates per window."""
+
+
+def check_positive_int(owner: str, name: str, value: int, high: int | None = None) -> None:
+    """``value`` must be an integer >= 1 (and <= ``high``, if given: sizes that would exhaust memory)."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"{owner}.{name} = {value!r} must be a positive integer")
+    if high is not None and value > high:
+        raise ValueError(f"{owner}.{name} = {value!r} must be an integer 1 .. {high}")
 
 
 def check_odd_length(owner: str, name: str, value: int) -> None:
@@ -136,8 +150,8 @@ def check_window(owner: str, window: str | tuple, length: int) -> None:
     A bare number is refused: scipy would read it as a Kaiser window's beta.
     """
     named = isinstance(window, str) or (isinstance(window, tuple) and window and isinstance(window[0], str))
-    try:
-        w = signal.get_window(window, length) if named else None
+    try:  # a short one tells: a window of an absurd length (1e9 samples) would take gigabytes here
+        w = signal.get_window(window, min(length, 1024)) if named else None
     except (ValueError, TypeError) as err:
         raise ValueError(f"{owner}.window = {window!r} is not a scipy.signal window: {err}") from None
     if w is None or not np.all(np.isfinite(w)):

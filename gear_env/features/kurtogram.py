@@ -79,6 +79,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import signal
 
 from gear_env.features.base import (
+    MAX_FILTER_ORDER,
     Feature,
     Scale,
     as_signals,
@@ -132,8 +133,12 @@ _MIN_SAMPLES_PER_FINEST_BAND = 128
 _EMPTY_BAND = np.finfo(np.float64).eps
 
 
+MAX_LEVELS = 16
+"""The deepest kurtogram: 3 * 2^16 bands, each needing a signal of at least 2^17 samples."""
+
+
 def _check_levels(owner: str, levels: int) -> None:
-    check_positive_int(owner, "levels", levels)
+    check_positive_int(owner, "levels", levels, MAX_LEVELS)
 
 
 def _check_measure(owner: str, measure: str) -> None:
@@ -450,7 +455,7 @@ class EnvelopeOrderSpectrum:
             check_range(name, "band_Hz[0]", self.band_Hz[0], 0.0)
             check_range(name, "band_Hz[1]", self.band_Hz[1], self.band_Hz[0], low_open=True)
         _check_levels(name, self.levels)
-        check_positive_int(name, "filter_order", self.filter_order)
+        check_positive_int(name, "filter_order", self.filter_order, MAX_FILTER_ORDER)
         check_scale(name, self.scale)
 
     def _validated(self, x: np.ndarray, fs_Hz: float, tacho_times_s: np.ndarray | None) -> np.ndarray:

@@ -57,6 +57,7 @@ from scipy import signal
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, make_interp_spline
 
 from gear_env.features.base import (
+    MAX_BINS,
     Feature,
     Scale,
     as_signals,
@@ -77,7 +78,7 @@ _MAX_CUTOFF_FRACTION_OF_FS = 0.45
 
 
 def _check_samples_per_rev(owner: str, value: int) -> None:
-    check_positive_int(owner, "samples_per_rev", value)
+    check_positive_int(owner, "samples_per_rev", value, MAX_BINS)
     if value < 8 or value % 2:
         raise ValueError(f"{owner}.samples_per_rev = {value!r} must be an even integer >= 8")
 

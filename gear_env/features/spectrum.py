@@ -19,6 +19,7 @@ import numpy as np
 from scipy import signal
 
 from gear_env.features.base import (
+    MAX_FILTER_ORDER,
     Feature,
     Scale,
     as_signals,
@@ -135,7 +136,7 @@ class EnvelopeSpectrum:
         check_positive_int(name, "segment_length", self.segment_length)
         check_range(name, "overlap", self.overlap, 0.0, 1.0, high_open=True)
         check_window(name, self.window, self.segment_length)
-        check_positive_int(name, "filter_order", self.filter_order)
+        check_positive_int(name, "filter_order", self.filter_order, MAX_FILTER_ORDER)
         check_scale(name, self.scale)
 
     @classmethod

@@ -63,7 +63,7 @@ class STFT:
     def __post_init__(self) -> None:
         check_fs("STFT", self.fs_Hz)
         check_positive_int("STFT", "window_length", self.window_length)
-        check_positive_int("STFT", "hop", self.hop)
+        check_positive_int("STFT", "hop", self.hop, self.window_length)  # a longer hop skips samples
         check_window("STFT", self.window, self.window_length)
         check_band("STFT", "band_Hz", self.band_Hz, self.fs_Hz)
         check_scale("STFT", self.scale)
@@ -76,15 +76,15 @@ class STFT:
 
     def slices(self, n: int) -> tuple[int, int]:
         """First and one-past-last slice index wholly inside a signal of n samples."""
-        sft = self.transform
-        if n < self.window_length:
+        if n < self.window_length:  # before building the window: it may be absurdly long
             raise ValueError(f"the signal has {n} samples, fewer than STFT.window_length = {self.window_length}")
+        sft = self.transform
         return sft.lower_border_end[1], sft.upper_border_begin(n)[1]
 
     def __call__(self, x: np.ndarray) -> Feature:
         x = as_signals(x)
-        sft = self.transform
         p0, p1 = self.slices(x.shape[-1])
+        sft = self.transform
         mag = np.abs(sft.stft(x, p0=p0, p1=p1, axis=-1))
         mag[..., 1:, :] *= 2.0  # one-sided: the negative frequencies' half (DC and Nyquist are not doubled)
         if self.window_length % 2 == 0:

@@ -34,6 +34,7 @@ import numpy as np
 from scipy import signal
 
 from gear_env.features.base import (
+    MAX_BINS,
     Feature,
     Scale,
     as_signals,
@@ -103,7 +104,7 @@ class WignerVille:
     def __post_init__(self) -> None:
         name = "WignerVille"
         check_fs(name, self.fs_Hz)
-        check_positive_int(name, "n_freqs", self.n_freqs)
+        check_positive_int(name, "n_freqs", self.n_freqs, MAX_BINS)
         if self.n_freqs % 2:
             raise ValueError(f"{name}.n_freqs = {self.n_freqs!r} must be even")
         check_positive_int(name, "hop", self.hop)

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from gear_env.files import parse_json, read_text, regular_file
+
 __all__ = ["SavedClassifier", "load_model", "load_record", "prepare", "save_model"]
 
 WEIGHTS = "weights.npz"
@@ -75,13 +77,11 @@ def load_record(out: str | Path) -> dict[str, Any]:
     """The record (``config.json``) ``save_model`` wrote into ``out``, checked to hold what callers read, without
     reading the weights; ``ValueError`` naming the file when a file is missing or the record damaged."""
     out = Path(out)
-    if not (out / WEIGHTS).is_file() or not (out / CONFIG).is_file():
+    if not (out / WEIGHTS).exists() or not (out / CONFIG).exists():
         old = " (model.pt is the format before weights.npz: retrain)" if (out / "model.pt").is_file() else ""
         raise ValueError(f"{out} holds no saved model ({WEIGHTS} and {CONFIG}){old}")
-    try:
-        record = json.loads((out / CONFIG).read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(f"{out / CONFIG} is not the JSON save_model writes: {err}") from None
+    regular_file(out / WEIGHTS, "the model's weights")
+    record = parse_json(read_text(out / CONFIG, "the model's record"), f"{out / CONFIG} (the record save_model writes)")
     for section, keys in _RECORD_KEYS.items():
         missing = [k for k in keys if not isinstance(record, dict) or not isinstance(record.get(section), dict)
                    or k not in record[section]]
