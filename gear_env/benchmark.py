@@ -39,6 +39,7 @@ from gear_env.progress import progress_bar
 __all__ = ["PRESETS", "TEST_SETS", "run_benchmark", "scored_sets"]
 
 PRESETS = {
+    "smoke": {"recipe": "ood-smoke.toml", "seeds": (0,), "epochs": 10, "agent_seeds": (0,), "agent_steps": 1024},
     "quick": {"recipe": "ood-quick.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 15, "agent_seeds": (0, 1, 2),
               "agent_steps": 4096},
     "full": {"recipe": "ood-load.toml", "seeds": (0, 1, 2, 3, 4), "epochs": 20, "agent_seeds": (0, 1, 2),
@@ -54,6 +55,9 @@ TEST_SETS = {
 }
 """Each scored set and the splits it joins; a recipe's sets are those whose splits it has (validation needed)."""
 METRICS = ("balanced_accuracy", "auc", "false_alarm_rate")
+TRIVIAL = ("a constant answer (always healthy, or always faulty) scores balanced accuracy 0.500 and AUC 0.500 on "
+           "every set; always healthy has a false-alarm rate of 0, always faulty 1")
+"""What answering without looking scores, printed beside the results."""
 SEVERITY_SPLITS = ("validation", "severity")
 SEVERITY_EDGES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
 LOCAL_FAULTS = ("crack", "spall", "breakage")
@@ -104,11 +108,18 @@ def scored_sets(splits: dict[str, int]) -> dict[str, tuple[str, ...]]:
 
 
 def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path | None = None,
-                  workers: int | None = None, settings: dict | None = None, log=print) -> dict[str, Any]:
-    """Run a preset and write the results; ``recipe`` and ``settings`` (keys of ``PRESETS``) replace parts of it."""
+                  workers: int | None = None, settings: dict | None = None, features: list[str] | None = None,
+                  log=print) -> dict[str, Any]:
+    """Run a preset and write the results; ``recipe`` and ``settings`` (keys of ``PRESETS``) replace parts of it,
+    ``features`` (stored features of the recipe) limits the classifiers to those."""
     cfg = preset_config(PRESETS, preset, settings)
     recipe = Path(recipe) if recipe else RECIPES / cfg["recipe"]
     parsed = load_recipe(recipe)
+    if features is not None:
+        unknown = [f for f in features if f not in parsed.features]
+        if unknown or not features:
+            raise ValueError(f"--features = {','.join(features)!r} must name features the recipe {parsed.name!r} "
+                             f"stores: {', '.join(parsed.features)}")
     sets = scored_sets({name: 1 for name in parsed.splits})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -118,7 +129,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     with progress_bar(recipe.stem) as progress:
         store = build_dataset(recipe, data, workers=workers, progress=progress)
     build_s = time.perf_counter() - t0
-    features = list(store.manifest["features"])
+    features = [f for f in store.manifest["features"] if features is None or f in features]
     log(f"[2/3] classifiers: {len(features)} features x {len(cfg['seeds'])} seeds, {cfg['epochs']} epochs each, "
         f"scored on {', '.join(sets)}; models into {out / 'models'} (dataset {build_s:.0f} s)")
     t1 = time.perf_counter()
@@ -146,6 +157,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     agents = _agents(data, cfg, log)
     agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipe": str(recipe), "seeds": list(cfg["seeds"]), "epochs": cfg["epochs"],
+              "agent_seeds": list(cfg["agent_seeds"]),
               "splits": store.manifest["splits"], "test_sets": {k: list(v) for k, v in sets.items()},
               "build_s": build_s, "train_s": train_s, "agents_s": agents_s, "models": "models/<feature>/seed<seed>",
               "features": rows,
@@ -225,7 +237,8 @@ def markdown(result: dict[str, Any]) -> str:
     titles = {"balanced_accuracy": "Balanced accuracy", "auc": "AUC of p(faulty)",
               "false_alarm_rate": "False-alarm rate (healthy declared faulty)"}
     lines = [f"Mean and 95 % interval over seeds {result['seeds']} ({result['epochs']} epochs; "
-             f"splits {result['splits']}; models in {result['models']}).", ""]
+             f"splits {result['splits']}; models in {result['models']}).", "",
+             f"Trivial baselines: {TRIVIAL}.", ""]
     for metric in METRICS:
         lines += [f"{titles[metric]}:", "", "| feature | " + " | ".join(sets) + " |", "|---" * (len(sets) + 1) + "|"]
         for feature, row in feats.items():
@@ -245,8 +258,15 @@ def markdown(result: dict[str, Any]) -> str:
               "| agent | in distribution | unseen loads | windows used |", "|---|---|---|---|"]
     for name, row in result.get("agents", {}).items():
         (mi, hi), (mo, ho), (mw, hw) = row["in_distribution"], row["out_of_distribution"], row["mean_windows"]
-        lines.append(f"| {name} | {mi:.3f} +- {hi:.3f} | {mo:.3f} +- {ho:.3f} | {mw:.2f} +- {hw:.2f} |")
+        lines.append(f"| {name} | {_pm(mi, hi, 3)} | {_pm(mo, ho, 3)} | {_pm(mw, hw, 2)} |")
+    if result.get("agents"):
+        lines.append("| always 'faulty' (trivial) | 0.500 | 0.500 | 1.00 |")
     return "\n".join(lines) + "\n"
+
+
+def _pm(mean: float, half: float, digits: int) -> str:
+    """``mean +- half-width``, the mean alone where one seed gives no interval."""
+    return f"{mean:.{digits}f}" + ("" if math.isnan(half) else f" +- {half:.{digits}f}")
 
 
 def _figures(result: dict[str, Any], models: dict, data: Path, out: Path) -> None:

@@ -121,6 +121,21 @@ def _dataset_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dataset_export(args: argparse.Namespace) -> int:
+    from gear_env.data.export import export_parquet
+    from gear_env.progress import progress_bar
+
+    def names(arg: str | None) -> list[str] | None:
+        return None if arg is None else [v.strip() for v in arg.split(",") if v.strip()]
+
+    with progress_bar("exporting") as progress:
+        files = export_parquet(args.dataset, args.out, splits=names(args.splits), features=names(args.features),
+                               progress=progress)
+    for f in files:
+        print(f"{f}: {f.stat().st_size / 1e6:.3g} MB")
+    return 0
+
+
 def _dataset_check(args: argparse.Namespace) -> int:
     from gear_env.learn.check import SEPARABLE_BA, check_dataset
 
@@ -214,7 +229,16 @@ def _benchmark(args: argparse.Namespace) -> int:
     from gear_env.benchmark import markdown, run_benchmark
 
     _out_folder(args.out)
-    result = run_benchmark(args.out, "full" if args.full else "quick", workers=args.workers)
+    if args.full and args.smoke:
+        raise ValueError("--full and --smoke are two presets: give one")
+    settings = {}
+    if args.seeds is not None:
+        if not 1 <= args.seeds <= 10:
+            raise ValueError(f"--seeds = {args.seeds} must be 1 .. 10 (classifier seeds 0 .. N-1)")
+        settings = {"seeds": tuple(range(args.seeds)), "agent_seeds": tuple(range(min(args.seeds, 3)))}
+    features = None if args.features is None else [f.strip() for f in args.features.split(",") if f.strip()]
+    preset = "full" if args.full else "smoke" if args.smoke else "quick"
+    result = run_benchmark(args.out, preset, workers=args.workers, settings=settings, features=features)
     print(markdown(result))
     total = result["build_s"] + result["train_s"] + result["agents_s"]
     print(f"dataset {result['build_s']:.0f} s, classifiers {result['train_s']:.0f} s, agents "
@@ -427,6 +451,13 @@ def main(argv: list[str] | None = None) -> int:
         "  gear-env benchmark --full --out results/benchmark-full --workers 2")
     bench.add_argument("--out", default="results/benchmark", help="output folder (default: %(default)s)")
     bench.add_argument("--full", action="store_true", help="the full preset (ood-load) instead of quick (ood-quick)")
+    bench.add_argument("--smoke", action="store_true",
+                       help="the smoke preset (ood-smoke: a quarter of ood-quick, 1 seed, 1 agent): a first look in "
+                       "minutes, too small to rank the features")
+    bench.add_argument("--features", default=None,
+                       help="comma-separated stored features to train classifiers on (default: all the recipe's)")
+    bench.add_argument("--seeds", type=int, default=None,
+                       help="classifier seeds (default: the preset's; agent seeds: at most 3)")
     bench.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
     bench.set_defaults(func=_benchmark)
     active = sub.add_parser(
@@ -468,8 +499,8 @@ def main(argv: list[str] | None = None) -> int:
         "  gear-env dataset build datasets/ood-load.toml --out /data/ood --workers 8\n"
         "  gear-env dataset build datasets/ood-load.toml --out /shared/ood --scheduler tcp://10.0.0.5:8786",
     )
-    build.add_argument("recipe", help="recipe TOML file, or the name of a shipped one (quick, ood-quick, ood-load, "
-                       "paper, rig-32-80, severity: datasets/*.toml)")
+    build.add_argument("recipe", help="recipe TOML file, or the name of a shipped one (quick, ood-smoke, ood-quick, "
+                       "ood-load, paper, rig-32-80, severity: datasets/*.toml)")
     build.add_argument("--out", required=True, help="dataset folder")
     build.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     build.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
@@ -488,6 +519,20 @@ def main(argv: list[str] | None = None) -> int:
                       help="read every chunk back against its checksums and name each damaged or missing one "
                       "(exit status 1 if any)")
     info.set_defaults(func=_dataset_info)
+    export = dsub.add_parser(
+        "export", help="write a dataset's splits as Parquet files (labels and features), for pandas, polars, Spark "
+        "or Hugging Face datasets", formatter_class=raw,
+        description="One Parquet file per split, OUT/<split>.parquet: a row per sample, a column per label and per "
+        "feature (each sample's values flattened into a fixed-size float32 list; shapes and axes in the schema's "
+        "metadata, read back by gear_env.data.export.read_feature). Needs pyarrow (pip install 'gear-env[export]').",
+        epilog="examples:\n  gear-env dataset export results/data/quick --out results/parquet\n"
+        "  gear-env dataset export results/data/quick --out results/parquet --splits train,test --features spectrum")
+    export.add_argument("dataset", help="dataset folder")
+    export.add_argument("--out", required=True, help="folder for the Parquet files")
+    export.add_argument("--splits", default=None, help="comma-separated splits (default: all)")
+    export.add_argument("--features", default=None,
+                        help="comma-separated stored features, 'signals' too where stored (default: every feature)")
+    export.set_defaults(func=_dataset_export)
     check = dsub.add_parser(
         "check", help="is the recipe learnable? a fast baseline's balanced accuracy and AUC, with intervals",
         formatter_class=raw,

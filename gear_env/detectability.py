@@ -48,7 +48,7 @@ def _shaft_pulses(response: Response, teeth: int) -> np.ndarray:
 
 def _residual(response: Response, teeth: int) -> np.ndarray | None:
     pulses = _shaft_pulses(response, teeth)
-    if pulses.size < 2:
+    if pulses.size < 3:  # a synchronous average takes two revolutions at least
         return None
     tsa = SynchronousAverage(samples_per_rev=SAMPLES_PER_TOOTH * teeth, residual=True, mesh_order=teeth)
     x = response.acceleration[0]
@@ -57,7 +57,7 @@ def _residual(response: Response, teeth: int) -> np.ndarray | None:
 
 def detectability_dB(scenarios: Sequence[Scenario], responses: Sequence[Response]) -> np.ndarray:
     """Each scenario's detectability [dB] (see the module docstring), from its response: NaN where it is
-    healthy or the window holds less than one revolution of the faulty gear. The faulty ones' paired
+    healthy or the window holds fewer than two revolutions of the faulty gear. The faulty ones' paired
     healthy scenarios are simulated here, as one batch."""
     if len(scenarios) != len(responses):
         raise ValueError(f"detectability_dB: {len(scenarios)} scenarios for {len(responses)} responses")
@@ -72,7 +72,7 @@ def detectability_dB(scenarios: Sequence[Scenario], responses: Sequence[Response
         # Wear is on both gears; its residual is measured over the pinion's shaft.
         teeth = gb.wheel_teeth if not isinstance(s.fault, Wear) and s.fault.wheel == "wheel" else gb.pinion_teeth
         r_f, r_h = _residual(responses[i], teeth), _residual(h, teeth)
-        if r_f is None:
+        if r_f is None or r_h is None:  # the pair runs at slightly different speeds: either may fall short
             continue
         change, base = float(np.sum((r_f - r_h) ** 2)), float(np.sum(r_h**2))
         out[i] = 10.0 * math.log10(change / base) if change > 0 and base > 0 else (-math.inf if base > 0 else math.inf)

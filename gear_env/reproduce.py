@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gear_env import plots
+from gear_env import paper_figures
 from gear_env.features import STFT, Spectrum, WignerVille, ridge
 from gear_env.physics.dynamics import modal_analysis
 from gear_env.physics.faults import ToothBreakage, ToothCrack, ToothSpall, Wear
@@ -183,20 +183,20 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
         "paper.eigenfrequencies_Hz": PAPER["eigenfrequencies_Hz"],
         "paper": PAPER,
     }
-    plots.motor_characteristic(speeds, torque, motor, out_dir / "fig05_motor_characteristic.png")
-    plots.load_and_speed(resp_saw, out_dir / "fig06_07_load_speed.png")
-    plots.mesh_stiffness(resp_saw, resp_const, out_dir / "fig08_mesh_stiffness.png")
+    paper_figures.motor_characteristic(speeds, torque, motor, out_dir / "fig05_motor_characteristic.png")
+    paper_figures.load_and_speed(resp_saw, out_dir / "fig06_07_load_speed.png")
+    paper_figures.mesh_stiffness(resp_saw, resp_const, out_dir / "fig08_mesh_stiffness.png")
     for channel, name in (("y1", "fig09_pinion_bearing.png"), ("y2", "fig10_wheel_bearing.png")):
-        plots.bearing_acceleration(resp_const, resp_saw, channel, out_dir / name)
+        paper_figures.bearing_acceleration(resp_const, resp_saw, channel, out_dir / name)
     stft = STFT(fs_Hz=constant.sensor.sample_rate_Hz, scale="dB", **STFT_SETTINGS)
-    plots.time_frequency(stft(resp_const.channel("y1")), stft(resp_saw.channel("y1")), "STFT", "dB", "Figs. 11-12",
-                         out_dir / "fig11_12_stft.png")
+    paper_figures.time_frequency(stft(resp_const.channel("y1")), stft(resp_saw.channel("y1")), "STFT", "dB",
+                                 "Figs. 11-12", out_dir / "fig11_12_stft.png")
     swvd = WignerVille(fs_Hz=constant.sensor.sample_rate_Hz, scale="dB", **SWVD_SETTINGS)
-    plots.time_frequency(swvd(resp_const.channel("y1")), swvd(resp_saw.channel("y1")), "SWVD", "dB", "Figs. 13-14",
-                         out_dir / "fig13_14_swvd.png")
-    plots.swvd_zoom(zoom, line, expected, summary, out_dir / "fig15_swvd_zoom_3fgm.png")
-    plots.coupled_vs_quasi_static(resp_saw, resp_coupled, 3, out_dir / "coupled_vs_quasi_static.png")
-    plots.load_profiles(EXAMPLE_LOADS, 1.0, out_dir / "load_profiles.png")
-    plots.fault_stiffness(tr.gearbox, EXAMPLE_FAULTS, out_dir / "fault_stiffness.png")
+    paper_figures.time_frequency(swvd(resp_const.channel("y1")), swvd(resp_saw.channel("y1")), "SWVD", "dB",
+                                 "Figs. 13-14", out_dir / "fig13_14_swvd.png")
+    paper_figures.swvd_zoom(zoom, line, expected, summary, out_dir / "fig15_swvd_zoom_3fgm.png")
+    paper_figures.coupled_vs_quasi_static(resp_saw, resp_coupled, 3, out_dir / "coupled_vs_quasi_static.png")
+    paper_figures.load_profiles(EXAMPLE_LOADS, 1.0, out_dir / "load_profiles.png")
+    paper_figures.fault_stiffness(tr.gearbox, EXAMPLE_FAULTS, out_dir / "fault_stiffness.png")
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -48,7 +48,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple, get_args
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -83,7 +83,8 @@ UNTIMED_FAMILIES = ("constant", "ramp")
 """Load families without a characteristic frequency: the frequency ranges do not filter them."""
 
 
-class Machine(NamedTuple):
+@dataclass(frozen=True)
+class Machine:
     """One gearbox as installed, as a sampler draws it (``ScenarioSampler.machine``): its gear stage, its
     manufacturing errors and its sensor path (one per channel where there are several). Every window of one
     machine shares them; its loads, fault, noise and seed are drawn per window."""
@@ -286,13 +287,13 @@ class ScenarioSampler(Serializable):
         fault = self._fault(rng) if rng.random() < self.fault_probability else None
         snr = None if self.snr_dB_range is None else float(rng.uniform(*self.snr_dB_range))
         seed = int(rng.integers(2**63))
-        transmission, errors, path = machine or self.machine(seed)
+        machine = machine or self.machine(seed)
         return Scenario(
-            transmission=transmission,
+            transmission=machine.transmission,
             load=load,
             fault=fault,
-            errors=errors,
-            sensor=dataclasses.replace(self._sensor(snr), path=path),
+            errors=machine.errors,
+            sensor=dataclasses.replace(self._sensor(snr), path=machine.path),
             duration_s=self.duration_s,
             seed=seed,
             load_side=self.load_side,

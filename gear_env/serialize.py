@@ -119,4 +119,17 @@ def _decode_union(members: tuple, value: Any, where: str) -> Any:
             return _decode(m, value, where)
         except ValueError as err:
             errors.append(str(err))
-    raise ValueError(errors[0] if len(errors) == 1 else f"{where} = {value!r} matches none of {members}")
+    if len(errors) == 1:
+        raise ValueError(errors[0])
+    kinds = " or ".join(_describe(m) for m in members if m is not type(None))
+    raise ValueError(f"{where} = {value!r} must be {kinds}")
+
+
+def _describe(tp: Any) -> str:
+    """What a value of type ``tp`` is, in words (for the error of a union none of whose members matched)."""
+    if get_origin(tp) is Literal:
+        return " or ".join(repr(v) for v in get_args(tp))
+    if get_origin(tp) is tuple:
+        return "a list"
+    return {int: "an integer", float: "a number", str: "a string", bool: "true or false"}.get(tp, getattr(
+        tp, "__name__", str(tp)))

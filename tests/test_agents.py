@@ -108,7 +108,9 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     small = {"seeds": (0, 1), "epochs": 2, "agent_seeds": (0,), "agent_steps": 256}
     lines = []
     out = tmp_path / "bench"
-    result = run_benchmark(out, "quick", recipe=recipe, workers=1, settings=small, log=lines.append)
+    features = {"spectrum", "swvd", "indicators"}
+    result = run_benchmark(out, "quick", recipe=recipe, workers=1, settings=small, features=sorted(features),
+                           log=lines.append)
     stages = [line for line in lines if line.startswith("[")]
     assert [line[:4] for line in stages] == ["[1/3", "[2/3", "[3/3"], stages  # a line per stage, in order
     err = capsys.readouterr().err
@@ -116,9 +118,7 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     assert result["agents_s"] > 0.0 and len(result["agents"]) == 1
     (agent,) = result["agents"].values()
     assert agent["episodes"] == {"validation": 24, "test": 24}  # every stored episode, as the classifiers see them
-    features = {"spectrum", "envelope", "stft", "swvd", "order", "order_stft", "order_swvd", "envelope_order",
-                "indicators"}
-    assert set(result["features"]) == features
+    assert set(result["features"]) == features  # only those asked for, though the dataset stores them all
     assert list(result["test_sets"]) == list(TEST_SETS)  # every held-out set of the issue is scored
     for row in result["features"].values():
         for name, scores in row["test_sets"].items():
@@ -127,8 +127,8 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
                 assert len(m["per_seed"]) == 2 and 0.0 <= m["mean"] <= 1.0, (name, metric, m)
                 assert m["ci95"][0] <= m["mean"] <= m["ci95"][1]
     saved = json.loads((out / "results.json").read_text())  # strict JSON: no NaN
-    assert saved["features"]["swvd"]["test_sets"]["confound"]["samples"] == 24
-    assert saved["detection_by_severity"]["features"]["order"]["count"]
+    assert saved["features"]["spectrum"]["test_sets"]["confound"]["samples"] == 24
+    assert saved["detection_by_severity"]["features"]["swvd"]["count"]
     # Every model is saved where agents/evaluate.py and gear-env diagnose read it.
     for feature in features:
         for seed in (0, 1):
@@ -137,7 +137,8 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
     for name in ("results.json", "results.md", "accuracy.png", "severity.png", "confound.png", "hardest.png"):
         assert (out / name).stat().st_size > 100
     md = (out / "results.md").read_text()
-    assert "| order_swvd |" in md and "unseen gearboxes" in md and "AUC" in md
+    assert "| indicators |" in md and "unseen gearboxes" in md and "AUC" in md and "| order_swvd |" not in md
+    assert "Trivial baselines: a constant answer" in md and "| always 'faulty' (trivial) | 0.500 | 0.500 |" in md
     with pytest.raises(ValueError, match=r"settings: unknown keys \['speed'\]"):
         run_benchmark(tmp_path / "x", "quick", settings={"speed": 1})
 

@@ -309,6 +309,10 @@ CLI_CASES = [
     (["simulate", "missing.json", "--out", "r.npz"], "SCENARIO = missing.json does not exist"),
     (["sample", "--n", "1", "--seed", "0", "--out", "FILE"], "--out = FILE is a file: give the folder"),
     (["benchmark", "--out", "FILE"], "--out = FILE is a file: give the folder"),
+    (["benchmark", "--smoke", "--features", "spectrum,nosuch", "--out", "b"],
+     "--features = 'spectrum,nosuch' must name features the recipe 'ood-smoke' stores: spectrum, envelope"),
+    (["benchmark", "--smoke", "--full", "--out", "b"], "--full and --smoke are two presets: give one"),
+    (["benchmark", "--seeds", "0", "--out", "b"], "--seeds = 0 must be 1 .. 10"),
     (["reproduce", "--out", "FILE"], "--out = FILE is a file: give the folder"),
     (["dataset", "build", "quick", "--out", "ds", "--scheduler", "abc"],
      "scheduler = 'abc' is not a reachable dask.distributed scheduler"),
@@ -317,7 +321,7 @@ CLI_CASES = [
 ]
 
 
-@pytest.mark.parametrize("argv,message", CLI_CASES, ids=[" ".join(c[0][:2]) for c in CLI_CASES])
+@pytest.mark.parametrize("argv,message", CLI_CASES, ids=[" ".join(c[0][:3]) for c in CLI_CASES])
 def test_cli_errors_name_the_argument(argv, message, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "FILE").write_text("1.0\n2.0\n")

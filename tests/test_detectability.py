@@ -43,8 +43,11 @@ def test_it_grows_with_the_fault_and_orders_the_kinds():
     assert np.all(np.isfinite(d))
 
 
-def test_a_window_shorter_than_a_revolution_has_none():
-    short = dataclasses.replace(BASE, fault=ToothBreakage("wheel", 0, 1.0), duration_s=0.08)  # wheel at ~11 rev/s
+@pytest.mark.parametrize("duration_s", [0.08, 0.15])
+def test_a_window_shorter_than_two_revolutions_has_none(duration_s):
+    """Under one revolution of the wheel (0.08 s at about 11 rev/s) and between one and two (0.15 s: two
+    pulses, which a synchronous average refused with a ValueError that stopped a dataset build)."""
+    short = dataclasses.replace(BASE, fault=ToothBreakage("wheel", 0, 1.0), duration_s=duration_s)
     assert np.isnan(detectability_dB([short], [simulate(short)])[0])
     with pytest.raises(ValueError, match="detectability_dB: 1 scenarios for 0 responses"):
         detectability_dB([short], [])

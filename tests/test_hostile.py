@@ -26,11 +26,16 @@ QUICK = ROOT / "datasets" / "quick.toml"
 LIMIT_S = 60  # far above any refusal (well under a second each): a hang fails the test, not CI
 
 
+class Hang(BaseException):
+    """A block that ran past its deadline: a BaseException, so that no ``except OSError`` of the code under
+    test can turn the hang into a clean-looking error (TimeoutError is an OSError)."""
+
+
 @contextlib.contextmanager
 def deadline(seconds: int = LIMIT_S):
     """Fail, rather than hang, when the block takes longer than ``seconds``."""
     def expired(signum, frame):
-        raise TimeoutError(f"no answer within {seconds} s: a hang")
+        raise Hang(f"no answer within {seconds} s: a hang")
 
     previous = signal.signal(signal.SIGALRM, expired)
     signal.alarm(seconds)
@@ -330,7 +335,7 @@ def test_builds_past_their_budgets_are_refused_before_anything_is_written(tmp_pa
     out = tmp_path / "out"
     assert main(["dataset", "build", str(huge), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "quick: 1e+12 windows would take about 8.33e+07 CPU-hours, past the budget of 1000" in err
+    assert "quick: 1e+12 windows would take about 2.5e+07 CPU-hours, past the budget of 1000" in err
     assert main(["dataset", "build", str(QUICK), "--out", str(out), "--max-cpu-hours", "1e-4"]) == 2
     assert "past the budget of 0.0001" in capsys.readouterr().err
     assert main(["dataset", "build", str(QUICK), "--out", str(out), "--max-cpu-hours", "0"]) == 2

@@ -335,3 +335,26 @@ def test_a_signal_too_short_for_the_levels_is_refused():
     # A given band needs no kurtogram, so no minimum length.
     spectrum = EnvelopeOrderSpectrum(samples_per_rev=16, levels=6, band_Hz=(2000.0, 4000.0))(x[:-1], FS, pulses)
     assert spectrum.values.shape == (8 * (pulses.size - 1) + 1,)
+
+
+@pytest.mark.parametrize(("fs_Hz", "duration_s", "levels"), [(20000.0, 0.25, 5), (12800.0, 0.25, 4),
+                                                             (20000.0, 0.5, 5), (2048.0, 0.25, 1)])
+def test_auto_levels_go_as_deep_as_the_window_allows(fs_Hz, duration_s, levels):
+    """``levels = "auto"`` (the shipped recipes' block) gives the bits of the deepest level the window allows,
+    at most 5: at 12.8 kHz a 0.25 s window (3200 samples) takes 4, where the 5 the block used to give
+    aborted; a window too short for any level is named."""
+    t = np.arange(int(round(fs_Hz * duration_s))) / fs_Hz
+    x = ringing_train(t, resonance_Hz=fs_Hz / 6.0) + np.random.default_rng(1).standard_normal(t.size)
+    pulses = np.arange(0.0, t[-1], 0.02)
+    auto = EnvelopeOrderSpectrum(samples_per_rev=32, levels="auto")
+    assert auto.bands(x, fs_Hz).tolist() == EnvelopeOrderSpectrum(samples_per_rev=32, levels=levels).bands(
+        x, fs_Hz).tolist()
+    np.testing.assert_array_equal(auto(x, fs_Hz, pulses).values,
+                                  EnvelopeOrderSpectrum(samples_per_rev=32, levels=levels)(x, fs_Hz, pulses).values)
+    with pytest.raises(ValueError, match=r"the signal has 255 samples, too short for any kurtogram "
+                                         r"\(EnvelopeOrderSpectrum\.levels = 'auto'\)"):
+        auto(x[:255], fs_Hz, pulses[pulses < 254 / fs_Hz])
+    with pytest.raises(ValueError, match=r"EnvelopeOrderSpectrum\.levels = 'deep' must be an integer or 'auto'"):
+        from gear_env.serialize import from_dict
+
+        from_dict(EnvelopeOrderSpectrum, {"levels": "deep"})

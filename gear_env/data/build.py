@@ -44,10 +44,11 @@ from gear_env.simulation import simulate_batch
 
 __all__ = ["CPU_SECONDS_PER_SAMPLE", "MAX_CPU_HOURS", "build_dataset", "compute_chunk", "estimate_build"]
 
-CPU_SECONDS_PER_SAMPLE = 5e-5
-"""CPU time of a window per sample simulated (warm-up included), features and the paired detectability run
-included: the default task's 0.3 CPU-s per 0.25 s window at 20 kHz (0.35 s simulated), measured building
-``ood-quick`` on an AMD EPYC. A rough scale for the estimate: gearboxes, faults and features vary it."""
+CPU_SECONDS_PER_SAMPLE = 1.5e-5
+"""CPU time of a window per sample simulated (warm-up included), its nine features and the paired
+detectability run included: about 0.1 CPU-s per 0.25 s window at 20 kHz (0.35 s simulated), measured building
+``ood-smoke`` with compiled kernels on 2 cores of an AMD EPYC (304 windows in 10.5 s). A rough scale for the
+estimate: gearboxes, faults, features and CPUs (3-5x apart) vary it."""
 
 MAX_CPU_HOURS = 1000.0
 """The default budget of a build in CPU-hours (``build_dataset(max_cpu_hours=)``, ``--max-cpu-hours``)."""
@@ -134,7 +135,7 @@ def _check_budget(recipe: Recipe, out: Path, workers: int | None, scheduler: str
     written yet)."""
     workers = workers or (1 if scheduler else os.cpu_count() or 1)
     e = estimate_build(recipe, workers)
-    size = f"{e['windows']:.3g} windows"
+    size = f"{e['windows']:.0f} windows" if e["windows"] < 1e7 else f"{e['windows']:.3g} windows"
     if e["cpu_hours"] > max_cpu_hours:
         raise ValueError(f"{recipe.name}: {size} would take about {e['cpu_hours']:.3g} CPU-hours, past the budget of "
                          f"{max_cpu_hours:g} (max_cpu_hours, --max-cpu-hours): shrink the splits, or raise the budget "

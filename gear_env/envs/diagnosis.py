@@ -74,9 +74,12 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     ## Observation Space
 
     One window (default 0.5 s at 20 kHz, channel y1), as `observation`:
-    `"swvd"` or `"stft"`: uint8 image `(channels, 64, 64)` in [0, 255] (channel-first;
+    `"swvd"`, `"stft"` or `"order_swvd"` (the SWVD of the order-tracked window, orders 0-320 over
+    its first revolutions): uint8 image `(channels, 64, 64)` in [0, 255] (channel-first;
     normalized log magnitude, see `gear_env.envs.observation`); `"spectrum"`, `"envelope"`,
-    `"order"`: float32 vector in [-5, 5]. A list of kinds gives a `Dict` of them.
+    `"order"`: float32 vector in [-5, 5]; `"indicators"`: the 10 condition indicators of the
+    pinion's synchronous average as log10, float32 in [-5, 5]. A list of kinds gives a `Dict` of
+    them.
 
     ## Rewards
 

@@ -134,11 +134,31 @@ _EMPTY_BAND = np.finfo(np.float64).eps
 
 
 MAX_LEVELS = 16
-"""The deepest kurtogram: 3 * 2^16 bands, each needing a signal of at least 2^17 samples."""
+"""The deepest kurtogram: 3 * 2^16 bands, each needing a signal of at least 2^23 samples."""
+
+AUTO_LEVELS = 5
+"""``levels = "auto"`` goes this deep where the window allows (else as deep as it allows): 2^5 finest bands,
+fs / 64 wide (312 Hz at 20 kHz), as fine as the resonances of the sensor path need; the shipped recipes'
+0.25 and 0.5 s windows at 20 kHz allow 5 and 6."""
 
 
-def _check_levels(owner: str, levels: int) -> None:
+def _check_levels(owner: str, levels: int | str, auto: bool = False) -> None:
+    if auto and isinstance(levels, str):
+        if levels != "auto":
+            raise ValueError(f"{owner}.levels = {levels!r} must be an integer 1 .. {MAX_LEVELS} or 'auto'")
+        return
     check_positive_int(owner, "levels", levels, MAX_LEVELS)
+
+
+def _resolved_levels(owner: str, levels: int | str, num_samples: int) -> int:
+    """``levels``, or for ``"auto"`` the deepest that ``num_samples`` allow, at most ``AUTO_LEVELS``."""
+    if levels != "auto":
+        return int(levels)
+    deepest = int(math.log2(max(num_samples, 1))) - 7
+    if deepest < 1:
+        raise ValueError(f"the signal has {num_samples} samples, too short for any kurtogram ({owner}.levels = "
+                         f"'auto'): one level needs 2**8 = 256")
+    return min(AUTO_LEVELS, deepest)
 
 
 def _check_measure(owner: str, measure: str) -> None:
@@ -416,9 +436,11 @@ class EnvelopeOrderSpectrum:
     band_Hz : (float, float) or None
         Demodulation band [Hz], 0 <= low < high <= Nyquist, the same for all
         signals; None: each signal's kurtogram band.
-    levels : int
+    levels : int or "auto"
         Depth of the kurtogram (see ``FastKurtogram``); the signal needs at
-        least 2^(levels + 7) samples. Unused with ``band_Hz``.
+        least 2^(levels + 7) samples. ``"auto"``: as deep as each signal's
+        length allows, at most ``AUTO_LEVELS`` (5), so one block serves any
+        rate and window. Unused with ``band_Hz``.
     filter_order : int
         Butterworth order of each band edge (applied forward and backward).
     scale : "linear" or "dB"
@@ -438,7 +460,7 @@ class EnvelopeOrderSpectrum:
     max_order: float | None = None
     revolutions: int | None = None
     band_Hz: tuple[float, float] | None = None
-    levels: int = 6
+    levels: int | Literal["auto"] = 6
     filter_order: int = 4
     scale: Scale = "linear"
 
@@ -454,7 +476,7 @@ class EnvelopeOrderSpectrum:
                                  "(None: the fast kurtogram's band of each signal)")
             check_range(name, "band_Hz[0]", self.band_Hz[0], 0.0)
             check_range(name, "band_Hz[1]", self.band_Hz[1], self.band_Hz[0], low_open=True)
-        _check_levels(name, self.levels)
+        _check_levels(name, self.levels, auto=True)
         check_positive_int(name, "filter_order", self.filter_order, MAX_FILTER_ORDER)
         check_scale(name, self.scale)
 
@@ -464,7 +486,7 @@ class EnvelopeOrderSpectrum:
         check_fs(name, fs_Hz)
         check_band(name, "band_Hz", self.band_Hz, fs_Hz)
         if self.band_Hz is None:
-            _check_length(name, self.levels, x.shape[-1])
+            _check_length(name, _resolved_levels(name, self.levels, x.shape[-1]), x.shape[-1])
         if tacho_times_s is not None:
             # Before the kurtogram's work, not after it inside order tracking.
             _check_tacho(tacho_times_s, x.shape[-1], fs_Hz)
@@ -473,7 +495,8 @@ class EnvelopeOrderSpectrum:
     def _bands(self, x: np.ndarray, fs_Hz: float) -> np.ndarray:
         if self.band_Hz is not None:
             return np.broadcast_to(np.array(self.band_Hz, dtype=np.float64), (*x.shape[:-1], 2))
-        return _fast_kurtogram(x, fs_Hz, self.levels, "kurtosis", "EnvelopeOrderSpectrum").band_Hz
+        levels = _resolved_levels("EnvelopeOrderSpectrum", self.levels, x.shape[-1])
+        return _fast_kurtogram(x, fs_Hz, levels, "kurtosis", "EnvelopeOrderSpectrum").band_Hz
 
     def bands(self, x: np.ndarray, fs_Hz: float) -> np.ndarray:
         """(*batch, 2): the (low, high) band [Hz] each signal of ``x`` is demodulated in."""

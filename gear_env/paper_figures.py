@@ -1,4 +1,5 @@
-"""Figures (matplotlib, written to PNG files; no display needed)."""
+"""The paper reproduction's figures (matplotlib, written to PNG files; no display needed); quick looks for
+users are in ``gear_env.plot``."""
 
 from __future__ import annotations
 
