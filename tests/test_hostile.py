@@ -119,9 +119,12 @@ ENTRIES = {
     **{f"diagnose SIGNAL ({suffix})": (f"record{suffix}", lambda f, o: ["diagnose", f, *DIAGNOSE])
        for suffix in (".csv", ".csv.gz", ".npy", ".npz", ".wav", ".mat")},
     "diagnose --baseline": ("healthy.csv", lambda f, o: ["diagnose", "SIGNAL", *DIAGNOSE, "--baseline", f]),
+    "diagnose --shaft-speed": ("tacho.csv", lambda f, o: ["diagnose", "SIGNAL", *DIAGNOSE, "--shaft-speed", f]),
     "diagnose --model config.json": ("model/config.json", lambda f, o: ["diagnose", "SIGNAL", *DIAGNOSE]),
     "dataset info zarr.json": ("dataset/zarr.json", lambda f, o: ["dataset", "info", f.parent, "--verify"]),
     "dataset check zarr.json": ("dataset/zarr.json", lambda f, o: ["dataset", "check", f.parent]),
+    "dataset export zarr.json": ("dataset/zarr.json", lambda f, o: ["dataset", "export", f.parent, "--out",
+                                                                    o / "pq"]),
 }
 CASES = [(entry, kind) for entry in ENTRIES for kind in KINDS]
 CASES += [(entry, "zip bomb") for entry in ("diagnose SIGNAL (.csv.gz)", "diagnose SIGNAL (.npz)")]
@@ -144,7 +147,7 @@ def test_a_hostile_file_is_refused_in_one_line_naming_it(entry, kind, tmp_path, 
     # A dataset is named by its folder (the metadata file's path begins with it), any other file by its path.
     named = hostile.parent if entry.startswith("dataset") and name.startswith("dataset/") else hostile
     assert str(named) in errors[0], errors[0]
-    assert not any(tmp_path.glob("out.npz")) and not (tmp_path / "d").exists()
+    assert not any(tmp_path.glob("out.npz")) and not (tmp_path / "d").exists() and not (tmp_path / "pq").exists()
 
 
 def test_every_refusal_of_the_survey_is_quick(tmp_path, signal_csv, capsys):
