@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from gear_env.data import build_dataset, load_recipe, open_split
+from gear_env.data.build import estimate_build
 from gear_env.data.recipe import RECIPES
 from gear_env.learn import classification_metrics, save_model, train_classifier
 from gear_env.learn.train import load_split, predict
@@ -123,6 +125,12 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     sets = scored_sets({name: 1 for name in parsed.splits})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    n_features = len(features) if features is not None else len(parsed.features)
+    learn_s = _learning_estimate_s(cfg, n_features, parsed.splits["train"].size)
+    build_min = 60 * estimate_build(parsed)["cpu_hours"] / (workers or os.cpu_count() or 1)
+    log(f"estimate: dataset about {build_min:.2g} min (plus about a minute of CPU compiling the kernels on a first "
+        f"run), classifiers and agents about {learn_s / 60:.2g} min (the costs measured on 2 cores of an AMD EPYC; "
+        "CPUs differ 3-5x)")
     t0 = time.perf_counter()
     data = out / "data"
     log(f"[1/3] dataset: {recipe.name} into {data}")
@@ -131,7 +139,8 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     build_s = time.perf_counter() - t0
     features = [f for f in store.manifest["features"] if features is None or f in features]
     log(f"[2/3] classifiers: {len(features)} features x {len(cfg['seeds'])} seeds, {cfg['epochs']} epochs each, "
-        f"scored on {', '.join(sets)}; models into {out / 'models'} (dataset {build_s:.0f} s)")
+        f"scored on {', '.join(sets)}; models into {out / 'models'} (dataset {build_s:.0f} s; classifiers and "
+        f"agents about {learn_s / 60:.2g} min more)")
     t1 = time.perf_counter()
     labels = {split: open_split(data, split).labels() for split in store.manifest["splits"]}
     rows, severity, first_models = {}, {}, {}
@@ -168,6 +177,21 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     (out / "results.md").write_text(markdown(result))
     _figures(result, first_models, data, out)
     return result
+
+
+CLASSIFIER_S = (1.44, 9.0e-5)
+"""Seconds per classifier (training set-up, scoring every set, saving) and per window and epoch of training:
+fitted to the quick preset (45 models of 15 epochs on 512 windows: 96 s) and the smoke preset (9 of 10 on 128:
+14 s) on 2 cores of an AMD EPYC."""
+AGENT_S_PER_STEP = 2.7e-3
+"""Seconds per PPO step, its evaluation included: the quick preset's 3 x 4096 steps took 33 s (same CPU)."""
+
+
+def _learning_estimate_s(cfg: dict, n_features: int, train_windows: int) -> float:
+    """About how long the classifiers and agents of a run take [s], at ``CLASSIFIER_S`` and ``AGENT_S_PER_STEP``."""
+    models = n_features * len(cfg["seeds"])
+    per_model = CLASSIFIER_S[0] + CLASSIFIER_S[1] * cfg["epochs"] * train_windows
+    return models * per_model + len(cfg["agent_seeds"]) * cfg["agent_steps"] * AGENT_S_PER_STEP
 
 
 def _scores(runs: list[dict], labels: dict[str, dict], sets: dict[str, tuple[str, ...]]) -> dict[str, Any]:

@@ -76,7 +76,7 @@ Speed
     non-finite rpm, fewer than 3 or non-increasing pulses are refused), also
     for a model that does not use it. Without a speed, ``speed_range_rpm``
     (``--speed-range LOW,HIGH``, bounds of the pinion's speed over the record)
-    has it estimated from the first channel's vibration by
+    has it estimated from the vibration of every channel read (fused) by
     ``gear_env.features.estimate_speed`` (from where the mesh harmonics sit,
     band-limited to half the lowest shaft frequency; docs/features.md, "Speed
     without a tachometer"), and its pulses drive the feature. The estimate
@@ -457,9 +457,10 @@ def _pulses(x: np.ndarray, p: Plan, shaft_speed: float | np.ndarray | None,
                              "--speed-range LOW,HIGH [rpm] to estimate it from the vibration")
         from gear_env.features.speed import STRONG_CONTRAST, estimate_speed
 
-        estimate = estimate_speed(x[:, 0], fs, mesh_order=p.mesh_order, speed_range_rpm=speed_range_rpm)
+        estimate = estimate_speed(x.T, fs, mesh_order=p.mesh_order, speed_range_rpm=speed_range_rpm)
         tacho = check_shaft_speed(estimate.tacho_times_s(), "the estimated speed's pulses")
-        notes.append(f"no tachometer: the speed estimated from the vibration of the first channel, "
+        which = "the first channel" if x.shape[1] == 1 else f"its {x.shape[1]} channels, fused"
+        notes.append(f"no tachometer: the speed estimated from the vibration of {which}, "
                      f"{estimate.speed_rpm.min():.0f}-{estimate.speed_rpm.max():.0f} rpm "
                      f"(band {estimate.bandwidth_Hz:.3g} Hz)")
         if estimate.weak:

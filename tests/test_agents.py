@@ -113,6 +113,8 @@ def test_benchmark_runs_end_to_end_on_a_tiny_recipe(tmp_path, capsys):
                            log=lines.append)
     stages = [line for line in lines if line.startswith("[")]
     assert [line[:4] for line in stages] == ["[1/3", "[2/3", "[3/3"], stages  # a line per stage, in order
+    assert lines[0].startswith("estimate: dataset about ") and "classifiers and agents about" in lines[0]
+    assert "classifiers and agents about" in stages[1] and "min more" in stages[1]  # again after the dataset
     err = capsys.readouterr().err
     assert "tiny" in err and "classifiers" in err  # the dataset's and the classifiers' progress bars
     assert result["agents_s"] > 0.0 and len(result["agents"]) == 1

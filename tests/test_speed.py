@@ -87,6 +87,28 @@ def test_a_track_that_one_harmonic_alone_holds_is_weak():
     assert est.weak and est.strong_harmonics == 1
 
 
+def test_channels_are_fused():
+    """One channel as (1, n) gives the bits of (n,); the channels of one gearbox are fused: beside a channel
+    of noise alone the estimate stays where the live channel puts it, and four channels each at -9 dB
+    (independent noise) err about half as much as one."""
+    t, speed, angle, x = synthetic("sine", 1.0, 0)
+    alone = estimate_speed(x, FS, mesh_order=Z, speed_range_rpm=RANGE)
+    one = estimate_speed(x[None], FS, mesh_order=Z, speed_range_rpm=RANGE)
+    np.testing.assert_array_equal(one.speed_rpm, alone.speed_rpm)
+    noise = np.random.default_rng(9).standard_normal(t.size)
+    beside = estimate_speed(np.stack([x, noise]), FS, mesh_order=Z, speed_range_rpm=RANGE)
+    reference = band_limited(60.0 * speed, FS, alone.bandwidth_Hz)
+    assert rms_percent(beside.speed_rpm, reference) < 0.1  # the harmonic sum of noise is flat
+    rng = np.random.default_rng(3)
+    clean = sum(np.cos(2.0 * np.pi * Z * k * angle) / k for k in range(1, 9))
+    quiet = np.stack([clean + rng.standard_normal(t.size) * np.sqrt(np.mean(clean**2) * 10**0.9) for _ in range(4)])
+    single, fused = (rms_percent(estimate_speed(c, FS, mesh_order=Z, speed_range_rpm=RANGE).speed_rpm, reference)
+                     for c in (quiet[0], quiet))
+    # Measured 0.435 % for one channel, 0.350 % for two, 0.224 % for four (at -3, -6, -12 dB: 0.142 / 0.089,
+    # 0.249 / 0.144, 0.652 / 0.300): averaging the compressed spectrograms halves the error with four channels.
+    assert fused < 0.6 * single and fused < 0.3, (single, fused)
+
+
 def test_synthetic_tachometer_puts_the_mesh_line_at_its_order(response):
     x = response.channel("y1")
     pulses = estimate_speed(x, FS, mesh_order=Z, speed_range_rpm=(1000.0, 1500.0)).tacho_times_s()
@@ -127,7 +149,8 @@ def good_signal():
     "change, match",
     [
         ({"x": np.r_[good_signal()[:-1], np.nan]}, "x contains NaN or inf"),
-        ({"x": np.ones((2, 20000))}, r"x must be one signal, a 1-D array; got shape \(2, 20000\)"),
+        ({"x": np.ones((2, 2, 20000))}, r"x must be one signal \(n,\) or the channels of one gearbox \(channels, "
+                                        r"n\); got shape \(2, 2, 20000\)"),
         ({"fs_Hz": 0.0}, r"estimate_speed\.fs_Hz = 0\.0 is outside the allowed range"),
         ({"fs_Hz": -20000.0}, r"estimate_speed\.fs_Hz = -20000\.0 is outside"),
         ({"mesh_order": 0}, r"estimate_speed\.mesh_order = 0 must be a positive integer"),

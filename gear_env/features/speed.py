@@ -1,4 +1,5 @@
-"""Instantaneous shaft speed from the vibration alone, without a tachometer.
+"""Instantaneous shaft speed from the vibration alone, without a tachometer: one channel, or several of one
+gearbox fused (their whitened, compressed spectrograms averaged before the harmonic sum).
 
 A pinion with Z teeth meshes Z times per revolution, so its mesh vibration
 has lines at the orders Z, 2Z, 3Z, ...: at a shaft speed f [rev/s], at
@@ -196,10 +197,13 @@ def estimate_speed(
     speed_range_rpm: tuple[float, float],
     bandwidth_Hz: float | None = None,
 ) -> SpeedEstimate:
-    """Estimate the pinion shaft's instantaneous speed from one vibration signal (see the module docstring).
+    """Estimate the pinion shaft's instantaneous speed from the vibration (see the module docstring).
 
     Args:
-        x: (n,) acceleration (any unit) sampled at ``fs_Hz``.
+        x: (n,) acceleration (any unit) sampled at ``fs_Hz``, or (channels, n): several channels of one
+            gearbox, fused: each channel's spectrogram is whitened by its own background and compressed, then
+            the channels' are averaged before the harmonic sum, so a line that one channel's path damps is
+            read where another carries it.
         fs_Hz: sampling rate [Hz].
         mesh_order: teeth of the pinion, Z >= 1: the mesh runs at Z times the shaft frequency.
         speed_range_rpm: (low, high) bounds of the shaft speed over the signal [rpm], 0 < low < high, with the
@@ -216,9 +220,13 @@ def estimate_speed(
             contrast of ``MIN_CONTRAST`` (the message names the best).
     """
     x = as_signals(x)
-    if x.ndim != 1:
-        raise ValueError(f"x must be one signal, a 1-D array; got shape {x.shape}")
-    f_low, f_high = _check_parameters(x.size, fs_Hz, mesh_order, speed_range_rpm)
+    if x.ndim == 1:
+        x = x[None]
+    if x.ndim != 2 or x.shape[0] < 1:
+        raise ValueError(f"x must be one signal (n,) or the channels of one gearbox (channels, n); got shape "
+                         f"{x.shape}")
+    n = x.shape[-1]
+    f_low, f_high = _check_parameters(n, fs_Hz, mesh_order, speed_range_rpm)
     bandwidth = f_low / 2.0 if bandwidth_Hz is None else bandwidth_Hz
     check_range("estimate_speed", "bandwidth_Hz", bandwidth, 0.0, f_low, low_open=True)
     count = max(1, int(_TOP_FRACTION_OF_FS * fs_Hz // (mesh_order * f_high)))
@@ -231,9 +239,9 @@ def estimate_speed(
             f"contrast of {contrast.max():.3f} along the track, below {MIN_CONTRAST}: check mesh_order = "
             f"{mesh_order!r} and speed_range_rpm = {speed_range_rpm!r}, or give a longer or cleaner signal"
         )
-    speed = _lowpass(np.interp(np.arange(x.size) / fs_Hz, times, track), fs_Hz, bandwidth)
+    speed = _lowpass(np.interp(np.arange(n) / fs_Hz, times, track), fs_Hz, bandwidth)
     speed = _lowpass(speed * _angle_domain_ratio(x, fs_Hz, orders, speed), fs_Hz, bandwidth)
-    return SpeedEstimate(time_s=np.arange(x.size) / fs_Hz, speed_rpm=60.0 * speed, bandwidth_Hz=float(bandwidth),
+    return SpeedEstimate(time_s=np.arange(n) / fs_Hz, speed_rpm=60.0 * speed, bandwidth_Hz=float(bandwidth),
                          orders=orders, contrast=contrast)
 
 
@@ -278,7 +286,8 @@ def _angle(speed_rev_per_s: np.ndarray, dt_s: float) -> np.ndarray:
 
 
 def _angle_domain_ratio(x: np.ndarray, fs_Hz: float, orders: np.ndarray, speed: np.ndarray) -> np.ndarray:
-    """Pass 2: (n,) the ratio of the true to the tracked ``speed`` [rev/s], read in the angle domain.
+    """Pass 2: (n,) the ratio of the true to the tracked ``speed`` [rev/s], read in the angle domain from
+    the channels x (channels, n).
 
     The angle-domain rate (a power of 2 samples per revolution) is at least the time-domain rate at the
     lowest tracked speed, so the resampling loses no band.
@@ -286,8 +295,8 @@ def _angle_domain_ratio(x: np.ndarray, fs_Hz: float, orders: np.ndarray, speed: 
     theta = _angle(speed, 1.0 / fs_Hz)
     per_rev = 2 ** math.ceil(math.log2(fs_Hz / speed.min()))
     angle = np.arange(math.floor(theta[-1] * per_rev)) / per_rev
-    t = np.arange(x.size) / fs_Hz
-    resampled = make_interp_spline(t, x, k=3)(np.interp(angle, theta, t))
+    t = np.arange(x.shape[-1]) / fs_Hz
+    resampled = make_interp_spline(t, x, k=3, axis=-1)(np.interp(angle, theta, t))
     half_width = 0.5 / (orders.size + 1)
     frames, ratio, _ = _track(resampled, per_rev, orders, 1.0 - half_width, 1.0 + half_width)
     return np.interp(theta, frames, ratio)
@@ -295,7 +304,8 @@ def _angle_domain_ratio(x: np.ndarray, fs_Hz: float, orders: np.ndarray, speed: 
 
 def _track(x: np.ndarray, rate: float, orders: np.ndarray, low: float,
            high: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The harmonic-sum Viterbi track of x sampled at ``rate``: (frame centres, track, harmonic contrast).
+    """The harmonic-sum Viterbi track of the channels x (channels, m) sampled at ``rate``: (frame centres,
+    track, harmonic contrast).
 
     In the time domain rate is fs [Hz] and the track a speed [rev/s]; in the angle domain rate is samples
     per revolution and the track a speed ratio. ``low``, ``high``: the candidates' range, in the track's unit.
@@ -315,20 +325,21 @@ def _track(x: np.ndarray, rate: float, orders: np.ndarray, low: float,
 
 
 def _spectrogram(x: np.ndarray, rate: float, lowest_line: float) -> tuple[np.ndarray, float, np.ndarray]:
-    """(frame centres, frequency step, log(1 + whitened power) (n_freq, n_frames)) of the frames inside x.
+    """(frame centres, frequency step, log(1 + whitened power) (n_freq, n_frames)) of the frames inside the
+    channels x (channels, m), each whitened by its own background and the channels averaged.
 
     Frames of ``_FRAME_MESH_PERIODS`` periods of the lowest line (rounded up to a power of 2), a hop of an
     eighth of a frame, zero-padded fourfold.
     """
     frame = 2 ** math.ceil(math.log2(_FRAME_MESH_PERIODS * rate / lowest_line))
     stft = signal.ShortTimeFFT(signal.windows.hann(frame, sym=False), hop=frame // 8, fs=rate, mfft=4 * frame)
-    inside = {"p0": stft.lower_border_end[1], "p1": stft.upper_border_begin(x.size)[1]}
-    power = np.abs(stft.stft(x, **inside)) ** 2
+    inside = {"p0": stft.lower_border_end[1], "p1": stft.upper_border_begin(x.shape[-1])[1]}
+    power = np.abs(stft.stft(x, axis=-1, **inside)) ** 2  # (channels, n_freq, n_frames)
     # The background: the mean spectrum's median over one spacing of the lines; then each frame's median.
     width = max(3, int(lowest_line / stft.delta_f)) | 1
-    power /= ndimage.median_filter(power.mean(axis=1), size=width, mode="nearest")[:, None] + 1e-300
-    power /= np.median(power, axis=0, keepdims=True) + 1e-300
-    return stft.t(x.size, **inside), stft.delta_f, np.log1p(power)
+    power /= ndimage.median_filter(power.mean(axis=-1), size=(1, width), mode="nearest")[..., None] + 1e-300
+    power /= np.median(power, axis=-2, keepdims=True) + 1e-300
+    return stft.t(x.shape[-1], **inside), stft.delta_f, np.log1p(power).mean(axis=0)
 
 
 def _at(power: np.ndarray, step: float, freqs: np.ndarray) -> np.ndarray:
