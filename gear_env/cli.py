@@ -22,6 +22,11 @@ def _out_folder(out: str) -> Path:
     return path
 
 
+def _names(arg: str | None) -> list[str] | None:
+    """A comma-separated option (``--features a,b``) as its names; None where it was not given."""
+    return None if arg is None else [v.strip() for v in arg.split(",") if v.strip()]
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from gear_env.reproduce import reproduce
 
@@ -125,11 +130,8 @@ def _dataset_export(args: argparse.Namespace) -> int:
     from gear_env.data.export import export_parquet
     from gear_env.progress import progress_bar
 
-    def names(arg: str | None) -> list[str] | None:
-        return None if arg is None else [v.strip() for v in arg.split(",") if v.strip()]
-
     with progress_bar("exporting") as progress:
-        files = export_parquet(args.dataset, args.out, splits=names(args.splits), features=names(args.features),
+        files = export_parquet(args.dataset, args.out, splits=_names(args.splits), features=_names(args.features),
                                progress=progress)
     for f in files:
         print(f"{f}: {f.stat().st_size / 1e6:.3g} MB")
@@ -139,7 +141,7 @@ def _dataset_export(args: argparse.Namespace) -> int:
 def _dataset_check(args: argparse.Namespace) -> int:
     from gear_env.learn.check import SEPARABLE_BA, check_dataset
 
-    features = None if args.features is None else [f.strip() for f in args.features.split(",") if f.strip()]
+    features = _names(args.features)
     r = check_dataset(args.dataset, features=features, train=args.train, evaluate=args.on, bootstrap=args.bootstrap)
     if args.json:
         print(json.dumps(r, indent=2))
@@ -236,7 +238,7 @@ def _benchmark(args: argparse.Namespace) -> int:
         if not 1 <= args.seeds <= 10:
             raise ValueError(f"--seeds = {args.seeds} must be 1 .. 10 (classifier seeds 0 .. N-1)")
         settings = {"seeds": tuple(range(args.seeds)), "agent_seeds": tuple(range(min(args.seeds, 3)))}
-    features = None if args.features is None else [f.strip() for f in args.features.split(",") if f.strip()]
+    features = _names(args.features)
     preset = "full" if args.full else "smoke" if args.smoke else "quick"
     result = run_benchmark(args.out, preset, workers=args.workers, settings=settings, features=features)
     print(markdown(result))
