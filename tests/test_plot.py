@@ -4,25 +4,9 @@ import numpy as np
 import pytest
 
 from gear_env import Scenario, simulate
-from gear_env.data import build_dataset, open_split
+from gear_env.data import open_split
 from gear_env.plot import PANELS, quicklook
 from gear_env.records import read_record
-
-TINY = """
-name = "tiny"
-seed = 0
-chunk_size = 4
-store_signals = true
-[sampler]
-duration_s = 0.1
-[sampler.solver]
-warmup_s = 0.05
-[splits.train]
-size = 4
-[features.spectrum]
-kind = "spectrum"
-segment_length = 512
-"""
 
 
 @pytest.fixture(scope="module")
@@ -49,11 +33,8 @@ def test_a_response_gives_every_panel_and_a_png(response, tmp_path):
     assert (tmp_path / "look.png").stat().st_size > 10_000
 
 
-def test_a_dataset_sample_a_record_and_an_array(response, tmp_path):
-    recipe = tmp_path / "tiny.toml"
-    recipe.write_text(TINY)
-    build_dataset(recipe, tmp_path / "data", workers=1)
-    split = open_split(tmp_path / "data", "train")
+def test_a_dataset_sample_a_record_and_an_array(response, small_dataset, tmp_path):
+    split = open_split(small_dataset, "train")
     fig = quicklook(split, 2)
     assert len(fig.axes) == len(PANELS) and "[train] 2, y1" in fig.axes[0].get_title()
     t = np.arange(2000) / 20000.0
