@@ -18,6 +18,11 @@ Compared on the same episodes, by balanced accuracy against the mean number of w
   with fault probability 0.5 its expected reward is minus the error rate minus the windows' cost. Its
   learning curve is the mean episode reward over training.
 
+The ``levels`` preset asks whether looking *elsewhere* pays: each episode is one machine in one condition
+recorded at 4 load levels (``active-levels``, a recipe of machines with a shared fault), the agent chooses
+the level of every window (``GearActiveDiagnosis-v0`` with ``loads = 4``), and the fixed-k rules read
+either the first level's windows or windows spread over the levels (window i of level i mod 4).
+
 The rules' balanced accuracies come with a 95 % bootstrap interval over the split's episodes, the agents'
 with a 95 % interval over seeds. Also reported: how the windows' log-odds spread within and between
 episodes (``evidence_spread``). Writes
@@ -38,17 +43,25 @@ from gear_env.data.recipe import RECIPES
 from gear_env.learn.metrics import balanced_accuracy, bootstrap_interval
 from gear_env.progress import progress_bar
 
-__all__ = ["PRESETS", "decide_k", "fixed_k", "paired_difference", "run_active_benchmark", "sequential_test",
-           "tune_threshold"]
+__all__ = ["PRESETS", "SAME_LOAD", "SPREAD", "decide_k", "fixed_k", "paired_difference", "run_active_benchmark",
+           "sequential_test", "tune_threshold", "window_orders"]
 
+_QUICK: dict[str, Any] = {
+    "windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml", "loads": 1,
+    "classifier_feature": "indicators", "classifier_epochs": 30, "max_windows": 8,
+    "window_costs": (0.0, 0.005, 0.02), "seeds": (0, 1, 2), "timesteps": 40_960,
+    "sequential_bounds": (0.5, 1.0, 2.0, 4.0),
+    "agent_kwargs": {"n_steps": 2048, "batch_size": 256, "n_epochs": 4, "ent_coef": 0.05, "gamma": 1.0,
+                     "policy_kwargs": {"lstm_hidden_size": 32, "net_arch": [32]}}}
 PRESETS: dict[str, dict[str, Any]] = {
-    "quick": {"windows_recipe": "active-windows.toml", "episodes_recipe": "active-episodes.toml",
-              "classifier_feature": "indicators", "classifier_epochs": 30, "max_windows": 8,
-              "window_costs": (0.0, 0.005, 0.02), "seeds": (0, 1, 2), "timesteps": 40_960,
-              "sequential_bounds": (0.5, 1.0, 2.0, 4.0),
-              "agent_kwargs": {"n_steps": 2048, "batch_size": 256, "n_epochs": 4, "ent_coef": 0.05, "gamma": 1.0,
-                               "policy_kwargs": {"lstm_hidden_size": 32, "net_arch": [32]}}},
+    "quick": _QUICK,
+    # Each episode a machine at 4 load levels (datasets/active-levels.toml): the agent chooses the level of each
+    # window, the rules read the first level or spread their windows over the levels.
+    "levels": _QUICK | {"episodes_recipe": "active-levels.toml", "loads": 4, "window_costs": (0.0, 0.005)},
 }
+SAME_LOAD, SPREAD = "same load", "spread over loads"
+"""The orders in which fixed-k rules read an episode's windows: its first load level's windows 1 .. k, or (with
+load levels) window i of level i mod L."""
 SCORED = ("validation", "test")
 """The splits every rule and agent is scored on: in distribution and unseen loads (train tunes and trains)."""
 SYMMETRIC = [[0.0, 1.0], [1.0, 0.0]]
@@ -92,6 +105,17 @@ def paired_difference(declared: np.ndarray, truth: np.ndarray, baseline: np.ndar
 def decide_k(log_odds: np.ndarray, k: int, threshold: float) -> np.ndarray:
     """Faulty (1) where the mean log-odds of the first ``k`` windows, (episodes, windows), exceeds ``threshold``."""
     return (log_odds[:, :k].mean(axis=1) > threshold).astype(int)
+
+
+def window_orders(log_odds: np.ndarray) -> dict[str, np.ndarray]:
+    """An episode's log-odds (episodes, load levels, windows) in the orders fixed-k rules read them
+    (``SAME_LOAD``, and with more than one level ``SPREAD``): (episodes, windows) each."""
+    levels, w = log_odds.shape[1:]
+    orders = {SAME_LOAD: log_odds[:, 0, :]}
+    if levels > 1:
+        i = np.arange(w)
+        orders[SPREAD] = log_odds[:, i % levels, i // levels]
+    return orders
 
 
 def evidence_spread(log_odds: np.ndarray) -> dict[str, float]:
@@ -156,37 +180,44 @@ def run_active_benchmark(out: str | Path, preset: str = "quick", *, recipes: dic
         for i, split in enumerate(("train", "validation", "test")):
             envs[split] = gym.make("gear_env:GearActiveDiagnosis-v0", observation="posterior",
                                    classifier=str(out / "classifier"), dataset=str(out / "episodes"), split=split,
-                                   max_windows=w, costs=SYMMETRIC)
+                                   max_windows=w, costs=SYMMETRIC, loads=cfg["loads"])
             progress(i + 1, 3)
-    evidence = {split: (np.stack([looks[:, 0, 0] for looks in env.replay.looks]),
+    evidence = {split: (np.stack([looks[:, :, 0, 0] for looks in env.replay.looks]),
                         np.array([info["true_class"] for info in env.replay.infos]))
                 for split, env in envs.items()}
     classifier_s = time.perf_counter() - t1
-    spread = {split: evidence_spread(log_odds) for split, (log_odds, _) in evidence.items()}
-    # Tuned on the agents' own episodes, so that no rule has seen the splits it is scored on.
-    thresholds = [tune_threshold(evidence["train"][0][:, :k].mean(axis=1), evidence["train"][1])
-                  for k in range(1, w + 1)]
-    rules = {split: [decide_k(evidence[split][0], k, thresholds[k - 1]) for k in range(1, w + 1)]
-             for split in SCORED}
-    fixed = {split: [fixed_k(*evidence[split], k, thresholds[k - 1], rules[split][0]) for k in range(1, w + 1)]
-             for split in SCORED}
-    sequential = {split: [sequential_test(*evidence[split], thresholds[0], b, rules[split][0])
-                          for b in cfg["sequential_bounds"]] for split in SCORED}
-    log(f"[3/4] fixed-k (classifier and scoring {classifier_s:.0f} s): test balanced accuracy " +
-        ", ".join(f"k={r['k']} {r['balanced_accuracy']:.3f}" for r in fixed["test"]))
+    spread = {split: evidence_spread(log_odds[:, 0]) for split, (log_odds, _) in evidence.items()}
+    orders = {split: window_orders(log_odds) for split, (log_odds, _) in evidence.items()}
+    truths = {split: truth for split, (_, truth) in evidence.items()}
+    fixed, rules, thresholds = {}, {}, {}
+    for order in orders["train"]:
+        # Tuned on the agents' own episodes, so that no rule has seen the splits it is scored on.
+        t = thresholds[order] = [tune_threshold(orders["train"][order][:, :k].mean(axis=1), truths["train"])
+                                 for k in range(1, w + 1)]
+        rules[order] = {split: [decide_k(orders[split][order], k, t[k - 1]) for k in range(1, w + 1)]
+                        for split in SCORED}
+        fixed[order] = {split: [fixed_k(orders[split][order], truths[split], k, t[k - 1], rules[SAME_LOAD][split][0])
+                                for k in range(1, w + 1)] for split in SCORED}
+    sequential = {split: [sequential_test(orders[split][SAME_LOAD], truths[split], thresholds[SAME_LOAD][0], b,
+                                          rules[SAME_LOAD][split][0]) for b in cfg["sequential_bounds"]]
+                  for split in SCORED}
+    for order, rows in fixed.items():
+        log(f"[3/4] fixed-k, {order} (classifier and scoring {classifier_s:.0f} s): test balanced accuracy " +
+            ", ".join(f"k={r['k']} {r['balanced_accuracy']:.3f}" for r in rows["test"]))
     log(f"[4/4] agents: RecurrentPPO x {len(cfg['window_costs'])} window costs x {len(cfg['seeds'])} seeds, "
         f"{cfg['timesteps']} steps each")
     t2 = time.perf_counter()
     agents, decisions = _agents(envs, cfg, log)
     agents_s = time.perf_counter() - t2
     result = {"preset": preset, "recipes": {k: str(v) for k, v in paths.items()}, "max_windows": w,
+              "loads": cfg["loads"],
               "classifier": {"feature": cfg["classifier_feature"], "epochs": cfg["classifier_epochs"],
                              "folder": "classifier"},
               "episodes": {split: int(len(e[1])) for split, e in evidence.items()},
               "build_s": build_s, "classifier_s": classifier_s, "agents_s": agents_s,
-              "evidence_spread": spread, "fixed_k": fixed, "sequential_test": sequential, "agents": agents,
-              "summary": summarize(fixed, agents, cfg["window_costs"], decisions, rules,
-                                   {split: evidence[split][1] for split in SCORED})}
+              "evidence_spread": spread, "fixed_k": fixed[SAME_LOAD], "sequential_test": sequential,
+              **({"fixed_k_spread": fixed[SPREAD]} if SPREAD in fixed else {}), "agents": agents,
+              "summary": summarize(fixed, agents, cfg["window_costs"], decisions, rules, truths)}
     (out / "results.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / "results.md").write_text(markdown(result))
     _figures(result, out)
@@ -225,17 +256,21 @@ def _agents(envs: dict, cfg: dict, log) -> tuple[list[dict[str, Any]], dict[str,
     return agents, decisions
 
 
-def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs,
-              decisions: dict[str, dict[float, list[np.ndarray]]], rules: dict[str, list[np.ndarray]],
+def summarize(fixed: dict[str, dict[str, list[dict]]], agents: list[dict], costs,
+              decisions: dict[str, dict[float, list[np.ndarray]]], rules: dict[str, dict[str, list[np.ndarray]]],
               truths: dict[str, np.ndarray]) -> dict[str, Any]:
     """Per window cost, the agents' mean (and per-seed) balanced accuracy and windows, and per split their mean
-    minus fixed k = 1's and minus the split's best fixed k's, paired on the same episodes (``decisions`` per
-    split and cost, the seeds' decisions; ``rules`` per split, fixed k's decisions for k = 1 ..); the best
-    fixed k on test; and the verdict of the goal: an agent within 0.01 of the best fixed-k accuracy with at
-    most half of its windows."""
+    minus fixed k = 1's and minus the split's best fixed k's, paired on the same episodes (``fixed`` and
+    ``rules`` per order (``SAME_LOAD``, ``SPREAD``) and split: fixed k's rows and decisions for k = 1 ..;
+    ``decisions`` per split and cost, the seeds' decisions); the best fixed k on test; and the verdict of the
+    goal: an agent within 0.01 of the best fixed-k accuracy with at most half of its windows."""
     from gear_env.benchmark import _summary
 
-    best = max(fixed["test"], key=lambda r: r["balanced_accuracy"])
+    def best(split: str) -> dict[str, Any]:
+        return max(({"order": order} | r for order, rows in fixed.items() for r in rows[split]),
+                   key=lambda r: r["balanced_accuracy"])
+
+    top = best("test")
     per_cost = {}
     for cost in costs:
         runs = [a for a in agents if a["window_cost"] == cost]
@@ -244,19 +279,29 @@ def summarize(fixed: dict[str, list[dict]], agents: list[dict], costs,
                     "mean_windows": _summary([r[split]["mean_windows"] for r in runs])}
             for split in SCORED}
         for split in SCORED:
-            top = max(fixed[split], key=lambda r: r["balanced_accuracy"])["k"]
-            for name, k in (("minus_k1", 1), ("minus_best_fixed_k", top)):
+            b = best(split)
+            for name, order, k in (("minus_k1", SAME_LOAD, 1), ("minus_best_fixed_k", b["order"], b["k"])):
                 per_cost[f"{cost:g}"][split][name] = {
-                    "k": k, **paired_difference(np.stack(decisions[split][cost]), truths[split], rules[split][k - 1])}
+                    "order": order, "k": k,
+                    **paired_difference(np.stack(decisions[split][cost]), truths[split], rules[order][split][k - 1])}
     meets = [c for c, row in per_cost.items()
-             if row["test"]["balanced_accuracy"]["mean"] >= best["balanced_accuracy"] - 0.01
-             and row["test"]["mean_windows"]["mean"] <= best["k"] / 2]
-    return {"best_fixed_k_test": best, "agents": per_cost, "goal_met_at_window_costs": meets}
+             if row["test"]["balanced_accuracy"]["mean"] >= top["balanced_accuracy"] - 0.01
+             and row["test"]["mean_windows"]["mean"] <= top["k"] / 2]
+    return {"best_fixed_k_test": top, "agents": per_cost, "goal_met_at_window_costs": meets}
+
+
+def _fixed_rows(result: dict[str, Any]) -> list[tuple[str, dict, dict]]:
+    """(rule's name, its validation row, its test row) of every fixed-k rule of a result."""
+    spread = f"fixed k = {{k}} spread over {result.get('loads', 1)} loads"
+    return [(name.format(k=test["k"]), val, test)
+            for key, name in (("fixed_k", "fixed k = {k}"), ("fixed_k_spread", spread)) if key in result
+            for val, test in zip(result[key]["validation"], result[key]["test"], strict=True)]
 
 
 def markdown(result: dict[str, Any]) -> str:
-    """The comparison as Markdown tables: fixed k, the sequential test and the agent per window cost (mean +- 95 %
-    over seeds); then each minus fixed k = 1, and the agents minus the best fixed k, paired on the episodes."""
+    """The comparison as Markdown tables: fixed k (of one load, and spread over the load levels where an episode
+    has them), the sequential test and the agent per window cost (mean +- 95 % over seeds); then each minus
+    fixed k = 1, and the agents minus the best fixed k, paired on the episodes."""
     from gear_env.benchmark import _cell
 
     def rule(r: dict[str, Any]) -> str:
@@ -265,11 +310,15 @@ def markdown(result: dict[str, Any]) -> str:
     def diff(d: dict[str, Any]) -> str:
         return f"{d['mean']:+.3f} ({d['ci95'][0]:+.3f} to {d['ci95'][1]:+.3f})"
 
+    def named(d: dict[str, Any]) -> str:
+        return f"k = {d['k']}" + (f", {d['order']}" if d.get("order", SAME_LOAD) != SAME_LOAD else "")
+
+    fixed = _fixed_rows(result)
     lines = ["| decision rule | windows used (test) | balanced accuracy, in distribution | balanced accuracy, "
              "unseen loads |", "|---|---|---|---|"]
-    for val, test in zip(result["fixed_k"]["validation"], result["fixed_k"]["test"], strict=True):
-        lines.append(f"| fixed k = {test['k']} (mean log-odds > {test['threshold']:.2f}) | {test['k']} | "
-                     f"{rule(val)} | {rule(test)} |")
+    for name, val, test in fixed:
+        lines.append(f"| {name} (mean log-odds > {test['threshold']:.2f}) | {test['k']} | {rule(val)} | "
+                     f"{rule(test)} |")
     for val, test in zip(result["sequential_test"]["validation"], result["sequential_test"]["test"], strict=True):
         lines.append(f"| sequential test, bound {test['bound']:g} | {test['mean_windows']:.2f} | {rule(val)} | "
                      f"{rule(test)} |")
@@ -281,17 +330,22 @@ def markdown(result: dict[str, Any]) -> str:
     spread = result["evidence_spread"]["test"]
     lines += ["", "Rules: balanced accuracy (95 % bootstrap interval over the split's episodes), thresholds tuned on "
               "the train split. Agents: mean +- 95 % interval over seeds."]
-    lines += ["", f"Log-odds of the windows of an unseen-load episode: variance "
+    if result.get("loads", 1) > 1:
+        lines += ["", f"Each episode is one machine in one condition at {result['loads']} load levels; the agent "
+                  "chooses the level of each window; \"spread over loads\" reads window i of level i mod "
+                  f"{result['loads']}, the other rules the first level."]
+    lines += ["", f"Log-odds of the windows of an unseen-load episode (its first load level): variance "
               f"{spread['within_episode_variance']:.2f} within an episode, {spread['between_episode_variance']:.2f} "
               "between episodes' means."]
-    lines += ["", f"Best fixed k on unseen loads: k = {best['k']}, {best['balanced_accuracy']:.3f}. Goal (within 0.01 "
+    lines += ["", f"Best fixed k on unseen loads: {named(best)}, {best['balanced_accuracy']:.3f}. Goal (within 0.01 "
               f"of it with at most {best['k'] / 2:g} windows) met at window costs: "
               f"{', '.join(s['goal_met_at_window_costs']) or 'none'}."]
     lines += ["", "Balanced accuracy minus fixed k = 1's on the same episodes (95 % paired bootstrap interval: the "
               "episodes resampled for both), what the more windows gain:", "",
               "| decision rule | in distribution | unseen loads |", "|---|---|---|"]
-    for val, test in zip(result["fixed_k"]["validation"][1:], result["fixed_k"]["test"][1:], strict=True):
-        lines.append(f"| fixed k = {test['k']} | {diff(val['minus_k1'])} | {diff(test['minus_k1'])} |")
+    for name, val, test in fixed:
+        if name != "fixed k = 1":
+            lines.append(f"| {name} | {diff(val['minus_k1'])} | {diff(test['minus_k1'])} |")
     for val, test in zip(result["sequential_test"]["validation"], result["sequential_test"]["test"], strict=True):
         lines.append(f"| sequential test, bound {test['bound']:g} | {diff(val['minus_k1'])} | "
                      f"{diff(test['minus_k1'])} |")
@@ -300,8 +354,8 @@ def markdown(result: dict[str, Any]) -> str:
                      f"{diff(row['test']['minus_k1'])} |")
     first = next(iter(s["agents"].values()))
     lines += ["", "The agents minus the split's best fixed k, paired as above:", "",
-              f"| agent | in distribution (k = {first['validation']['minus_best_fixed_k']['k']}) | unseen loads "
-              f"(k = {first['test']['minus_best_fixed_k']['k']}) |", "|---|---|---|"]
+              f"| agent | in distribution ({named(first['validation']['minus_best_fixed_k'])}) | unseen loads "
+              f"({named(first['test']['minus_best_fixed_k'])}) |", "|---|---|---|"]
     for cost, row in s["agents"].items():
         lines.append(f"| RecurrentPPO, window cost {cost} | {diff(row['validation']['minus_best_fixed_k'])} | "
                      f"{diff(row['test']['minus_best_fixed_k'])} |")
@@ -314,13 +368,16 @@ def _figures(result: dict[str, Any], out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    families = (("fixed_k", "k", "fixed k"), ("fixed_k_spread", "tab:brown", "fixed k spread over loads"))
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, split, title in ((axes[0], "validation", "in distribution"), (axes[1], "test", "unseen loads")):
-        rows = result["fixed_k"][split]
-        acc = np.array([r["balanced_accuracy"] for r in rows])
-        spread = np.abs(np.array([r["ci95"] for r in rows]).T - acc)
-        ax.errorbar([r["k"] for r in rows], acc, yerr=spread, fmt="o-", color="k", capsize=2,
-                    label="fixed k (95 % bootstrap interval)")
+        for key, color, name in families:
+            if key in result:
+                rows = result[key][split]
+                acc = np.array([r["balanced_accuracy"] for r in rows])
+                spread = np.abs(np.array([r["ci95"] for r in rows]).T - acc)
+                ax.errorbar([r["k"] for r in rows], acc, yerr=spread, fmt="o-", color=color, capsize=2,
+                            label=f"{name} (95 % bootstrap interval)")
         seq = result["sequential_test"][split]
         ax.plot([r["mean_windows"] for r in seq], [r["balanced_accuracy"] for r in seq], "s--", color="grey",
                 label="sequential test, bounds " + ", ".join(f"{r['bound']:g}" for r in seq))

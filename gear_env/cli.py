@@ -252,7 +252,7 @@ def _benchmark_active(args: argparse.Namespace) -> int:
     from gear_env.active_benchmark import markdown, run_active_benchmark
 
     _out_folder(args.out)
-    result = run_active_benchmark(args.out, workers=args.workers)
+    result = run_active_benchmark(args.out, args.preset, workers=args.workers)
     print(markdown(result))
     total = result["build_s"] + result["classifier_s"] + result["agents_s"]
     print(f"datasets {result['build_s']:.0f} s, classifier and scoring {result['classifier_s']:.0f} s, agents "
@@ -469,8 +469,12 @@ def main(argv: list[str] | None = None) -> int:
         "per-window classifier (condition indicators), then compare fixed-k decisions (k = 1..8, mean log-odds "
         "of the first k windows) with RecurrentPPO agents on GearActiveDiagnosis-v0 (observation 'posterior') at "
         "three window costs over 3 seeds: balanced accuracy against mean windows used, in distribution and on "
-        "unseen loads, with the agents' learning curves.",
-        epilog="example:\n  gear-env benchmark-active --out results/active")
+        "unseen loads, with the agents' learning curves. Preset 'levels': each episode one machine at 4 load "
+        "levels, the agent choosing the level of each window, the rules also reading windows spread over them.",
+        epilog="examples:\n  gear-env benchmark-active --out results/active\n"
+        "  gear-env benchmark-active --preset levels --out results/active-levels")
+    active.add_argument("--preset", choices=("quick", "levels"), default="quick",
+                        help="quick (one load per episode) or levels (4 load levels) (default: %(default)s)")
     active.add_argument("--out", default="results/active", help="output folder (default: %(default)s)")
     active.add_argument("--workers", type=int, default=None, help="dataset build workers (default: all cores)")
     active.set_defaults(func=_benchmark_active)

@@ -29,6 +29,7 @@ from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.errors import error_at, error_tables, transmission_error
 from gear_env.physics.exact import ExactSystems
 from gear_env.physics.exact_contact import ContactSystems
+from gear_env.physics.kernels import over_scenarios
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays
 from gear_env.physics.motor import motor_torque_from_load, running_speed
 from gear_env.physics.newmark import newmark_batch
@@ -543,13 +544,13 @@ def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
     eta0 = np.stack([m.static_deflection(mesh.mean, torque[b, 0], drive.error_at(b, start[b]))
                      for b, (m, mesh) in enumerate(zip(modals, drive.meshes, strict=True))])
     state = systems.start(eta0, start)
-    if scenarios[0].solver.start in ("steady", "auto"):
-        for b, s in enumerate(scenarios):
-            _steady(systems, drive, b, s, start[b], torque[b, 0], state)
+    steady = scenarios[0].solver.start in ("steady", "auto")
+    if steady:  # each scenario writes its own rows of the state
+        over_scenarios(_steady, nb, lambda b: (systems, drive, b, scenarios[b], start[b], torque[b, 0], state))
     if scenarios[0].solver.contact:
-        steady = scenarios[0].solver.start in ("steady", "auto")
-        modal = np.stack([_steady_contact(systems, drive, b, s, start[b], torque[b, 0], state) if steady
-                          else systems.modal_state(b, state) for b, s in enumerate(scenarios)])
+        modal = np.stack(over_scenarios(_steady_contact, nb, lambda b: (
+            systems, drive, b, scenarios[b], start[b], torque[b, 0], state)) if steady
+            else [systems.modal_state(b, state) for b in range(nb)])
         systems = ContactSystems(gearboxes, [[s.fault] if s.fault else [] for s in scenarios], rows, tl.dt)
         state = systems.start(modal[:, 0], modal[:, 1], start, drive.error(start[:, None])[:, 0])
         propagate = systems.propagate

@@ -97,13 +97,13 @@ def test_replayed_evidence_is_what_diagnose_gives_each_window(tiny):
                           model_dir=tiny / "classifier", shaft_speed=data.tacho(i))
         windows = next(iter(result["channels"].values()))["windows"]
         expected = [np.log(w["probabilities"]["faulty"]) - np.log(w["probabilities"]["healthy"]) for w in windows]
-        np.testing.assert_allclose(env.replay.looks[i][:, 0, 0], np.clip(expected, -10, 10), atol=1e-4)
+        np.testing.assert_allclose(env.replay.looks[i][0, :, 0, 0], np.clip(expected, -10, 10), atol=1e-4)
 
 
 def test_the_running_mean_is_the_evidence_so_far_and_the_budget_is_the_envs(tiny):
     env = _posterior(tiny, dataset=str(tiny / "episodes"), window_cost=0.1, costs=[[0, 1], [1, 0]])
     obs, info = env.reset(seed=2)
-    looks = env.replay.looks[env._index][:, 0, 0]
+    looks = env.replay.looks[env._index][0, :, 0, 0]
     seen = [obs["latest"][0]]
     for used in (2, 3, 4):
         obs, reward, terminated, truncated, info = env.step(2)  # the next window, channel 0
@@ -202,7 +202,7 @@ def test_the_episode_option_replays_a_stored_episode(tiny):
         obs, info = env.reset(seed=100 + i, options={"episode": i})
         looks, stored = env.unwrapped.replay.episode(i)
         assert info["scenario_json"] == stored["scenario_json"]
-        np.testing.assert_array_equal(obs["latest"], looks[0, 0])
+        np.testing.assert_array_equal(obs["latest"], looks[0, 0, 0])
     with pytest.raises(ValueError, match=r"reset options\['episode'\] = 8 must be an int from 0 to 7"):
         env.reset(options={"episode": 8})
 
@@ -253,6 +253,40 @@ def test_the_active_benchmark_runs_end_to_end_on_tiny_recipes(tiny, tmp_path):
         assert (tmp_path / figure).stat().st_size > 1000
     with pytest.raises(ValueError, match=r"settings: unknown keys \['seed'\]"):
         run_active_benchmark(tmp_path, settings={"seed": 1})
+
+
+def test_the_levels_preset_scores_rules_spread_over_load_levels_and_an_agent_that_picks_them(tiny, tmp_path,
+                                                                                             capsys):
+    """Episodes of machines at two load levels: the rules read the first level or alternate; the agent's env has
+    one action per level; the spread rule's k = 2 reads the first window of each level."""
+    from gear_env.active_benchmark import PRESETS, SPREAD, window_orders
+    from gear_env.cli import main
+
+    levels = EPISODES.replace("[sampler]", "[machines]\nbaseline_windows = 0\nwindows = 2\nshared_fault = true\n"
+                              "[sampler]", 1).replace("chunk_size = 16\n", "")
+    for split, n in (("train", 16), ("validation", 8), ("test", 8)):
+        levels = levels.replace(f"[splits.{split}]\nsize = {n}", f"[splits.{split}]\nmachines = {n // 2}")
+    (tmp_path / "levels.toml").write_text(levels)
+    result = run_active_benchmark(
+        tmp_path, "levels", recipes={"windows": tiny / "windows.toml", "episodes": tmp_path / "levels.toml"},
+        workers=1, settings={"max_windows": 4, "loads": 2, "window_costs": (0.01,), "seeds": (0,), "timesteps": 128,
+                             "classifier_epochs": 2}, log=lambda _: None)
+    assert result["loads"] == 2 and result["episodes"] == {"train": 8, "validation": 4, "test": 4}
+    assert [r["k"] for r in result["fixed_k_spread"]["test"]] == [1, 2, 3, 4]
+    k1, spread1 = result["fixed_k"]["test"][0], result["fixed_k_spread"]["test"][0]
+    assert k1["balanced_accuracy"] == spread1["balanced_accuracy"]  # both read the first level's first window
+    best = result["summary"]["best_fixed_k_test"]
+    rows = result["fixed_k"]["test"] + result["fixed_k_spread"]["test"]
+    assert best["balanced_accuracy"] == max(r["balanced_accuracy"] for r in rows)
+    assert result["agents"][0]["test"]["mean_windows"] <= 4.0
+    md = (tmp_path / "results.md").read_text()
+    assert "| fixed k = 3 spread over 2 loads" in md and "2 load levels" in md
+    odds = np.arange(12.0).reshape(1, 2, 6)  # level 0: 0..5, level 1: 6..11
+    np.testing.assert_array_equal(window_orders(odds)[SPREAD], [[0, 6, 1, 7, 2, 8]])
+    assert set(window_orders(odds[:, :1])) == {"same load"}
+    with pytest.raises(SystemExit):  # the CLI offers the presets there are
+        main(["benchmark-active", "--preset", "none"])
+    assert f"choose from {', '.join(map(repr, PRESETS))}" in capsys.readouterr().err
 
 
 def test_the_agent_script_trains_a_recurrent_agent_on_the_posterior(tiny, tmp_path):

@@ -101,7 +101,9 @@ def test_a_machine_recipe_is_validated_with_named_keys():
     for change, message in (
         (("[machines]", "chunk_size = 8\n[machines]"), "chunk_size is set by"),
         (("machines = 2", "size = 2"), "counts its splits in machines"),
-        (("baseline_windows = 5", "baseline_windows = 1"), "machines.baseline_windows = 1 must be >= 2"),
+        (("baseline_windows = 5", "baseline_windows = 1"), r"machines.baseline_windows = 1 must be 0 \(no history\) "
+                                                           r"or >= 2"),
+        (("windows = 3\n", "windows = 3\nshared_fault = 1\n"), "machines.shared_fault = 1 must be of type bool"),
         (('load_families = ["constant"] }', 'fault_kinds = ["crack"] }'),
          "machines.baseline_sampler.fault_kinds cannot differ"),
         (("windows = 3\n", "windows = 3\nhistory = 2\n"), "unknown key 'machines.history'"),
@@ -132,7 +134,7 @@ def test_a_machine_is_one_chunk_its_history_healthy_and_its_windows_share_the_ma
                    and s.sensor.path == own[0].sensor.path for s in own)
         assert len({s.seed for s in own}) == 8  # each window its own load path and noise
     assert scenarios[0].transmission != scenarios[8].transmission  # two machines, two gear stages
-    assert split.store.manifest["machines"] == {"baseline_windows": 5, "windows": 3}
+    assert split.store.manifest["machines"] == {"baseline_windows": 5, "windows": 3, "shared_fault": False}
     again = compute_chunk(MACHINES, "train", 1)  # a chunk recomputed alone gives the stored arrays
     np.testing.assert_array_equal(again["features/spectrum"], split.feature("spectrum")[8:16])
 
@@ -278,3 +280,58 @@ def test_the_active_env_looks_again_at_other_load_levels_of_the_same_machine():
     sb3_check_env(env)
     with pytest.raises(ValueError, match="loads = 9 must be an integer from 1 to 8"):
         gym.make("GearActiveDiagnosis-v0", loads=9, **kwargs)
+
+
+LEVELS = MACHINES.replace("baseline_windows = 5", "baseline_windows = 0\nshared_fault = true").replace(
+    "windows = 3", "windows = 3").replace("fault_probability = 1.0", "fault_probability = 0.5").replace(
+    "duration_s = 0.15", "duration_s = 0.2").replace("machines = 2", "machines = 4")
+
+
+@pytest.fixture(scope="module")
+def levels(tmp_path_factory):
+    """Machines at three load levels each, one condition per machine, no history."""
+    base = tmp_path_factory.mktemp("levels")
+    (base / "levels.toml").write_text(LEVELS)
+    build_dataset(base / "levels.toml", base / "data", workers=1)
+    return base / "data"
+
+
+def test_a_machine_with_a_shared_fault_is_one_condition_at_several_loads(levels):
+    split = open_split(levels, "train")
+    labels = split.labels()
+    np.testing.assert_array_equal(labels["machine"], np.repeat([0, 1, 2, 3], 3))
+    assert not labels["baseline"].any() and split.store.manifest["machines"]["shared_fault"]
+    scenarios = [split.scenario(i) for i in range(len(split))]
+    for m in range(4):
+        own = scenarios[3 * m: 3 * m + 3]
+        assert all(s.fault == own[0].fault and s.transmission == own[0].transmission for s in own)
+        assert len({s.load for s in own}) == 3
+    assert {s.fault is None for s in scenarios[::3]} == {True, False}  # each machine its own condition
+    # The rng is drawn as without sharing: the first later window and every load are those of a plain recipe.
+    plain = compute_chunk(LEVELS.replace("shared_fault = true", "shared_fault = false"), "train", 2)
+    alike = [Scenario.from_json(j) for j in plain["scenario"]]
+    assert alike[0] == scenarios[6] and [s.load for s in alike] == [s.load for s in scenarios[6:9]]
+
+
+def test_the_active_env_replays_a_machines_load_levels_through_gym_make(levels):
+    kwargs = {"observation": "spectrum", "dataset": str(levels), "split": "train", "max_windows": 2, "loads": 3}
+    env = gym.make("GearActiveDiagnosis-v0", render_mode="rgb_array", **kwargs)
+    replay = env.unwrapped.replay
+    assert len(replay) == 4 and replay.looks[0].shape[:3] == (3, 2, 1)
+    obs, info = env.reset(options={"episode": 2})
+    split = open_split(levels, "train")
+    assert info["scenario_json"] == split.scenario(6).to_json(indent=None)
+    looks = env.unwrapped.looks(np.asarray(split.signals[8], dtype=np.float64), split.tacho(8))
+    obs, _, terminated, _, step_info = env.step(2 + 2)  # level 2, the only channel
+    assert step_info["load_level"] == 2 and obs["level"][0] == 1.0 and not terminated
+    np.testing.assert_array_equal(obs["latest"], looks[0, 0])  # the machine's third record, first window
+    assert env.render().ndim == 3
+    check_env(env, skip_render_check=False)
+    sb3_check_env(env)
+    with pytest.raises(ValueError, match=r"loads = 4 in replay mode needs .* at least 4 per machine"):
+        gym.make("GearActiveDiagnosis-v0", **(kwargs | {"loads": 4}))
+
+
+def test_replayed_load_levels_need_a_shared_fault(machines):
+    with pytest.raises(ValueError, match="machines of 3 later windows, shared_fault = false"):
+        gym.make("GearActiveDiagnosis-v0", observation="spectrum", dataset=str(machines), max_windows=1, loads=2)

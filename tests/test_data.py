@@ -285,8 +285,8 @@ def test_info_prints_sizes_balance_families_and_completeness(quick_one_worker, c
 def test_shipped_recipes_load_by_name_and_an_unknown_name_lists_them(capsys):
     assert load_recipe("quick").text == QUICK.read_text()  # datasets/ is the shipped recipes' folder
     with pytest.raises(RecipeError, match=r"recipe = 'quik' is neither a file nor a shipped recipe; shipped: "
-                                          r"\['active-episodes', 'active-windows', 'machines-quick', 'ood-load', "
-                                          r"'ood-quick', 'ood-smoke', 'paper', "
+                                          r"\['active-episodes', 'active-levels', 'active-windows', 'machines-quick', "
+                                          r"'ood-load', 'ood-quick', 'ood-smoke', 'paper', "
                                           r"'quick', 'rig-32-80', 'severity'\]"):
         load_recipe("quik")
     assert main(["dataset", "build", "quik", "--out", "unused"]) == 2

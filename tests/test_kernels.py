@@ -6,9 +6,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import gear_env
-from gear_env.physics.exact import _BATCH_SOURCE, _kernel_source
+from gear_env.physics.exact import _kernel_source
 
 PACKAGE = Path(gear_env.__file__).parent
 
@@ -35,16 +36,16 @@ def _calls(tree: ast.AST) -> dict[str, set[str]]:
 
 def test_no_kernel_calls_a_cached_kernel():
     trees = [ast.parse(p.read_text()) for p in PACKAGE.rglob("*.py")]
-    generated = ast.parse(_kernel_source(3) + _BATCH_SOURCE)
+    generated = ast.parse(_kernel_source(3))
     kernels, calls = {}, {}
     for tree in trees:
         kernels |= _kernels(tree)
         calls |= _calls(tree)
     cached = {name for name, c in kernels.items() if c}
-    assert {"newmark_batch", "drive_batch", "_contact_batch", "contact_batch", "_lag_products",
+    assert {"newmark_batch", "drive_batch", "_contact_scenario", "contact_batch", "_lag_products",
             "_resonance_bank"} <= cached  # the rule is applied
     for name, callees in (calls | _calls(generated)).items():
-        if name in kernels or name in ("propagate", "batch"):
+        if name in kernels or name == "propagate":
             assert not callees & (cached - {name}), f"kernel {name} calls the cached kernels {callees & cached}"
 
 
@@ -89,17 +90,53 @@ def test_a_shared_callee_gives_the_same_bits_whichever_kernel_compiles_it_first(
     assert np.array_equal(outs[0], outs[1])
 
 
-def test_a_build_announces_the_first_compile_once_for_its_workers(tmp_path, monkeypatch, capsys):
-    """With this version's cache empty the parent says the notice once and its workers stay quiet; with a
-    cached kernel there it says nothing."""
+TINY_BUILD = """name = "tiny"
+seed = 1
+chunk_size = 2
+[sampler]
+duration_s = 0.05
+[sampler.solver]
+method = "exact"
+warmup_s = 0.05
+[splits.train]
+size = 4
+[features.spectrum]
+kind = "spectrum"
+segment_length = 256
+"""
+
+
+def test_a_first_ever_build_compiles_once_for_its_workers(tmp_path):
+    """With this version's cache empty, a build on two workers compiles the simulation's kernels in the parent,
+    saying so once before and once when done; the workers load them (numba's cache log: each kernel saved
+    once, by one process, and loaded by the workers). With the cache filled, nothing is said."""
     from gear_env.physics import kernels
 
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(kernels._NOTICE, "said", False)
-    kernels.announce_compile_for_workers()
-    assert capsys.readouterr().err == kernels.NOTICE + "\n" and kernels._NOTICE.said
-    (kernels.kernel_dir() / "physics_0123").mkdir(parents=True)  # numba's folder for a source folder
-    (kernels.kernel_dir() / "physics_0123" / "exact_contact._contact_batch-1.py311.nbi").write_bytes(b"")
-    kernels._NOTICE.said = False
-    kernels.announce_compile_for_workers()
-    assert capsys.readouterr().err == "" and not kernels._NOTICE.said
+    (tmp_path / "tiny.toml").write_text(TINY_BUILD)
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_DEBUG_CACHE": "1", "PATH": "/usr/bin:/bin"}
+    cli = [sys.executable, "-m", "gear_env.cli", "dataset", "build", str(tmp_path / "tiny.toml"), "--workers", "2"]
+    first = subprocess.run([*cli, "--out", str(tmp_path / "a")], env=env, capture_output=True, text=True, check=True)
+    assert first.stderr.count(kernels.NOTICE) == 1 and first.stderr.count("gear-env: kernels compiled in") == 1
+    log = first.stdout + first.stderr
+    saved = [line for line in log.splitlines() if "data saved to" in line and "_contact_scenario" in line]
+    loaded = [line for line in log.splitlines() if "data loaded from" in line and "_contact_scenario" in line]
+    assert len(saved) == 1 and len(loaded) >= 1  # compiled once, in the parent; loaded by the workers
+    again = subprocess.run([*cli, "--out", str(tmp_path / "b")], env=env, capture_output=True, text=True, check=True)
+    assert kernels.NOTICE not in again.stderr and "kernels compiled" not in again.stderr
+    assert not [line for line in again.stdout.splitlines() if "data saved to" in line]
+
+
+def test_over_scenarios_keeps_the_order_and_raises_a_scenarios_error():
+    import numba
+
+    from gear_env.physics.kernels import over_scenarios
+
+    threads = numba.get_num_threads()
+    try:
+        for n in (1, 2):
+            numba.set_num_threads(n)
+            assert over_scenarios(lambda a, b: a * b, 5, lambda b: (b, 10)) == [0, 10, 20, 30, 40]
+            with pytest.raises(ZeroDivisionError):
+                over_scenarios(lambda b: 1 // b, 3, lambda b: (b - 1,))
+    finally:
+        numba.set_num_threads(threads)

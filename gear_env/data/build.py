@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import dataclasses
 import datetime
 import json
 import math
@@ -40,6 +41,7 @@ from gear_env.data.recipe import Recipe, load_recipe, parse_recipe
 from gear_env.data.store import LABEL_FIELDS, Store, probe_shapes, recover_swap, tacho_capacity
 from gear_env.detectability import detectability_dB
 from gear_env.features import featurize
+from gear_env.physics.kernels import cache_is_empty, compile_before_workers
 from gear_env.simulation import simulate_batch
 
 __all__ = ["CPU_SECONDS_PER_SAMPLE", "MAX_CPU_HOURS", "build_dataset", "compute_chunk", "estimate_build"]
@@ -74,6 +76,8 @@ def compute_chunk(recipe_text: str, split: str, chunk: int) -> dict[str, np.ndar
         k = recipe.machines.baseline_windows
         scenarios = ([spec.baseline_sampler.sample(rng, machine) for _ in range(k)]
                      + [spec.sampler.sample(rng, machine) for _ in range(count - k)])
+        if recipe.machines.shared_fault:  # one condition at several loads (the rng is drawn as without it)
+            scenarios[k:] = [dataclasses.replace(s, fault=scenarios[k].fault) for s in scenarios[k:]]
         extra = [{"machine": chunk, "baseline": i < k} for i in range(count)]
     responses = simulate_batch(scenarios)
     signals = np.stack([r.acceleration for r in responses])
@@ -206,12 +210,13 @@ def build_dataset(recipe_path: str | Path, out: str | Path, *, workers: int | No
         raise ValueError(f"--max-cpu-hours = {max_cpu_hours!r} must be a number > 0")
     out = _out_path(out)
     note = note or _stderr
+    first_ever = cache_is_empty()  # asked before the estimate's probe compiles the features' kernels
     estimate = _check_budget(recipe, out, workers, scheduler, max_cpu_hours)
     with build_lock(out), _stop_on_signals():
         recovered = recover_swap(out)
         if recovered:
             note(recovered)
-        store = _build(recipe, out, workers, scheduler, overwrite, progress, lambda: note(estimate))
+        store = _build(recipe, out, workers, scheduler, overwrite, progress, lambda: note(estimate), first_ever)
         if store.path != out:
             store = store.replace(out)
     return store
@@ -244,10 +249,13 @@ def _stop_on_signals():
         signal.signal(signal.SIGTERM, previous)
 
 
-def _build(recipe, out: Path, workers, scheduler, overwrite: bool, progress, started: Callable[[], None]) -> Store:
+def _build(recipe, out: Path, workers, scheduler, overwrite: bool, progress, started: Callable[[], None],
+           first_ever: bool) -> Store:
     # The pool first: a scheduler that does not answer fails before the disk is touched.
     pool = _executor(workers, scheduler)
     started()
+    if first_ever and isinstance(pool, cf.ProcessPoolExecutor):  # its processes start at the first chunk
+        compile_before_workers(lambda: _warm(recipe))
     try:
         store = _fill(pool, recipe, out, overwrite, progress)
     except BaseException:
@@ -375,12 +383,20 @@ def _executor(workers: int | None, scheduler: str | None) -> cf.Executor:
     n = workers or os.cpu_count() or 1
     if n == 1:
         return _InProcess()
-    # spawn: numba's threads and fork do not mix; each worker compiles the kernels it meets, once, unless
-    # the disk cache has them; the build says so once, here.
-    from gear_env.physics.kernels import announce_compile_for_workers
-
-    announce_compile_for_workers()
+    # spawn: numba's threads and fork do not mix. Each worker loads the kernels from the disk cache, and
+    # compiles any it meets that are not there (on a first-ever run ``_build`` compiles them here first).
     return cf.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
+
+
+def _warm(recipe: Recipe) -> None:
+    """A short simulation per solver and motor model of the recipe's samplers: the kernels its chunks run."""
+    samplers = {}
+    for spec in recipe.splits.values():
+        for sampler in (spec.sampler, spec.baseline_sampler):
+            if sampler is not None:
+                samplers.setdefault((sampler.solver, sampler.motor_model), sampler)
+    rng = np.random.default_rng(0)
+    simulate_batch([dataclasses.replace(s.sample(rng), duration_s=0.01) for s in samplers.values()])
 
 
 class _DaskExecutor(cf.Executor):

@@ -39,9 +39,11 @@ A recipe of machines with a history (what condition monitoring has: a machine's 
 has a ``[machines]`` table, and each split gives its number of ``machines`` instead of a ``size``::
 
     [machines]
-    baseline_windows = 8     # healthy windows per machine: its history
+    baseline_windows = 8     # healthy windows per machine: its history (0: none, or at least 2)
     windows = 8              # later windows per machine, healthy or faulty (the sampler's faults)
     baseline_sampler = { mean_torque_Nm = [0.5, 0.75] }   # the history's loads (load fields only)
+    shared_fault = false     # true: the later windows share one fault, the first's (one machine, one
+                             # condition, seen at several loads: the active env's load levels)
 
     [splits.train]
     machines = 48
@@ -121,6 +123,7 @@ class Machines:
 
     baseline_windows: int
     windows: int
+    shared_fault: bool = False
 
     @property
     def per_machine(self) -> int:
@@ -311,24 +314,27 @@ def _machines(where: str, data: dict) -> tuple[Machines | None, dict]:
     if "machines" not in data:
         return None, {}
     spec = _typed(where, "machines", data["machines"], dict)
+    allowed = ("baseline_windows", "windows", "baseline_sampler", "shared_fault")
     for key in spec:
-        if key not in ("baseline_windows", "windows", "baseline_sampler"):
-            raise RecipeError(f"{where}: unknown key 'machines.{key}'; allowed: baseline_windows, windows, "
-                              "baseline_sampler")
+        if key not in allowed:
+            raise RecipeError(f"{where}: unknown key 'machines.{key}'; allowed: {', '.join(allowed)}")
     counts = {}
-    for key, low in (("baseline_windows", 2), ("windows", 1)):
+    for key in ("baseline_windows", "windows"):
         if key not in spec:
             raise RecipeError(f"{where}: missing key 'machines.{key}'")
         counts[key] = _typed(where, f"machines.{key}", spec[key], int)
-        if counts[key] < low:
-            why = " (a history's spread needs two)" if low == 2 else ""
-            raise RecipeError(f"{where}: machines.{key} = {counts[key]} must be >= {low}{why}")
+    if counts["windows"] < 1:
+        raise RecipeError(f"{where}: machines.windows = {counts['windows']} must be >= 1")
+    if counts["baseline_windows"] < 0 or counts["baseline_windows"] == 1:
+        raise RecipeError(f"{where}: machines.baseline_windows = {counts['baseline_windows']} must be 0 (no "
+                          "history) or >= 2 (a history's spread needs two)")
+    shared = _typed(where, "machines.shared_fault", spec.get("shared_fault", False), bool)
     history = _typed(where, "machines.baseline_sampler", spec.get("baseline_sampler", {}), dict)
     for key in history:
         if key not in BASELINE_FIELDS:
             raise RecipeError(f"{where}: machines.baseline_sampler.{key} cannot differ from the later windows' "
                               f"(the machine and its faults are shared); allowed: {', '.join(BASELINE_FIELDS)}")
-    return Machines(**counts), history
+    return Machines(**counts, shared_fault=shared), history
 
 
 def slowest_speed_rpm(sampler: ScenarioSampler) -> float:

@@ -4,7 +4,8 @@ Layout (``DIR`` is the store)::
 
     DIR/zarr.json                        root attrs["manifest"]: package version, recipe text and
                                          sha256, seed, feature parameters, shapes, creation time,
-                                         windows per machine (a recipe of machines, else null),
+                                         windows per machine and whether they share a fault
+                                         (a recipe of machines, else null),
                                          complete (true only when every chunk is written);
                                          root attrs["checksums"]: SHA-256 of the manifest (but its
                                          complete/completed) and of every axes array
@@ -29,6 +30,7 @@ a file.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import functools
 import hashlib
@@ -257,8 +259,7 @@ class Store:
             "recipe_sha256": recipe.sha256,
             "seed": recipe.seed,
             "chunk_size": cs,
-            "machines": None if recipe.machines is None else {"baseline_windows": recipe.machines.baseline_windows,
-                                                              "windows": recipe.machines.windows},
+            "machines": None if recipe.machines is None else dataclasses.asdict(recipe.machines),
             "splits": {name: s.size for name, s in recipe.splits.items()},
             "channels": list(sampler.channels),
             "sample_rate_Hz": sampler.sample_rate_Hz,

@@ -71,7 +71,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     ## Starting State
 
     A scenario drawn from the sampler with `self.np_random`, simulated for
-    `max_windows x window_s` (or, in replay mode, a stored sample drawn with `self.np_random`);
+    `max_windows x window_s` (or, in replay mode, a stored episode drawn with `self.np_random`);
     every window of every channel is observed at reset, and the first window of the first channel
     is shown.
 
@@ -96,9 +96,12 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     - `max_windows`: the budget (default 4, at most 64), enforced by the env.
     - `window_cost`: cost of each window after the first (default 0.05).
     - `loads`: load levels the machine is recorded at (default 1, at most 8), each for `max_windows`
-      windows; the budget counts the windows of every level together. Simulation only.
+      windows; the budget counts the windows of every level together.
     - `dataset`, `split`: replay mode: episodes are the stored samples of a built dataset that stores
       signals at least `max_windows x window_s` long; every window is observed once, at construction.
+      With `loads > 1`, a dataset of machines whose later windows share their fault (a recipe's
+      `[machines]` with `shared_fault = true` and at least `loads` windows): an episode is a machine,
+      its first `loads` later records its load levels.
       Unset sampler fields come from the split's own sampler (its rig, rate and channels), the window
       length from the classifier, else the stored duration / `max_windows`. As in `GearDiagnosis-v0`,
       `reset(options={"episode": i})` replays stored episode i.
@@ -128,9 +131,6 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
             raise ValueError(f"split = {split!r} applies to replay mode only: give dataset= too")
         if isinstance(loads, bool) or not isinstance(loads, int) or not 1 <= loads <= MAX_LOADS:
             raise ValueError(f"loads = {loads!r} must be an integer from 1 to {MAX_LOADS}")
-        if loads > 1 and dataset is not None:
-            raise ValueError(f"loads = {loads}: other load levels are simulated; replay mode (dataset=) serves one "
-                             "recorded scenario per episode")
         check_render_mode(render_mode)
         posterior = observation == "posterior"
         if posterior and classes != "binary":
@@ -210,7 +210,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         if self.replay is not None:
             self._index = d.replay_pick(options, self.np_random)
             looks, self._base_info = self.replay.episode(self._index)
-            self._looks = [looks]
+            self._looks = list(looks)
             self._acceleration = None  # read from the dataset only to render
         else:
             (scenario,) = d.scenarios(options, [self.np_random], self.max_windows * d.window_s)
@@ -259,7 +259,7 @@ class GearActiveDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         if self.render_mode is None or self._looks is None:
             return None
         if self._acceleration is None:
-            self._acceleration = [self.replay.signal(self._index)]
+            self._acceleration = self.replay.signals(self._index)
         n = self.diagnosis.n
         start = (self._next[self._level] - 1) * n
         window = self._acceleration[self._level][self._channel: self._channel + 1, start: start + n]
@@ -301,10 +301,12 @@ def _sampler_defaults(sampler: ScenarioSampler | dict | None, classifier, datase
 
 
 class _ActiveReplay:
-    """Episodes from a built dataset that stores signals: every window of every stored sample observed once."""
+    """Episodes from a built dataset that stores signals: every window of every stored sample observed once.
+    An episode is one stored sample, or with ``loads > 1`` one machine, its first ``loads`` later records
+    (one per load level)."""
 
     def __init__(self, path: str | Path, split: str, env: GearActiveDiagnosisEnv):
-        from gear_env.data.read import DatasetSplit
+        from gear_env.data.read import DatasetSplit, machine_windows
 
         d = env.diagnosis
         self.data = DatasetSplit(path, split)
@@ -317,12 +319,25 @@ class _ActiveReplay:
                              f"{manifest['sample_rate_Hz']} Hz on channels {list(manifest['channels'])}; the env "
                              f"needs {env.max_windows} windows of {d.window_s:g} s ({need:g} s) at {fs} Hz on "
                              f"{list(env.channels)}")
+        self.records = [[i] for i in range(len(self.data))]
+        if env.loads > 1:
+            machines = manifest.get("machines") or {}
+            if not machines.get("shared_fault") or machines["windows"] < env.loads:
+                have = (f"machines of {machines['windows']} later windows, shared_fault = "
+                        f"{str(machines.get('shared_fault', False)).lower()}" if machines else "no machines")
+                raise ValueError(f"loads = {env.loads} in replay mode needs a dataset of machines whose later "
+                                 f"windows share their fault, at least {env.loads} per machine ([machines] "
+                                 f"shared_fault = true); {str(path)!r} has {have}")
+            self.records = [list(later[: env.loads]) for _, later in machine_windows(self.data.labels()).values()]
         signals = self.data.signals  # raises if the dataset stores none
-        self.looks = []
+        needed, looks = {j for levels in self.records for j in levels}, {}
         for start in range(0, len(self.data), 64):  # block by block: one read per stored chunk, bounded memory
             block = np.asarray(signals[start: start + 64], dtype=np.float64)
-            self.looks += [env.looks(x, self.data.tacho(start + j)) for j, x in enumerate(block)]
-        self.infos = [base_info(d, self.data.scenario(i)) for i in range(len(self.data))]
+            looks |= {start + j: env.looks(x, self.data.tacho(start + j)) for j, x in enumerate(block)
+                      if start + j in needed}
+        # Per episode, every window's observation: (load levels, max_windows, channels, *one window's).
+        self.looks = [np.stack([looks[j] for j in levels]) for levels in self.records]
+        self.infos = [base_info(d, self.data.scenario(levels[0])) for levels in self.records]
 
     def __len__(self) -> int:
         return len(self.looks)
@@ -330,5 +345,6 @@ class _ActiveReplay:
     def episode(self, i: int) -> tuple[np.ndarray, dict[str, Any]]:
         return self.looks[i], self.infos[i]
 
-    def signal(self, i: int) -> np.ndarray:
-        return np.asarray(self.data.signals[i], dtype=np.float64)
+    def signals(self, i: int) -> list[np.ndarray]:
+        """Episode i's stored records, one per load level."""
+        return [np.asarray(self.data.signals[j], dtype=np.float64) for j in self.records[i]]

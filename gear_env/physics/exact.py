@@ -30,14 +30,16 @@ its eigenvectors well conditioned however small the mass damping.
 from __future__ import annotations
 
 import cmath
+import collections
 import functools
+import threading
 from collections.abc import Sequence
 
 import numba
 import numpy as np
 
 from gear_env.physics.dynamics import ModalForm
-from gear_env.physics.kernels import entry_kernel, generated_module
+from gear_env.physics.kernels import entry_kernel, generated_module, over_scenarios
 from gear_env.physics.mesh import MeshStiffness, mesh_arrays, mesh_segment
 from gear_env.physics.params import Gearbox
 
@@ -60,38 +62,72 @@ def rotation_free_basis(modal: ModalForm) -> np.ndarray:
     return basis
 
 
-@functools.lru_cache(maxsize=1024)
-def _level(gearbox: Gearbox, kg: float, damped: bool = True) -> tuple[np.ndarray, ...]:
-    """Eigen-decomposition of the state matrix at Kg = ``kg`` (cached: healthy levels recur every episode);
-    without the mesh damping c_m unless ``damped`` (the teeth apart: ``exact_contact``).
+_LEVELS: collections.OrderedDict = collections.OrderedDict()
+"""Decompositions by (gearbox, Kg, damped), least recently used first, at most ``_LEVELS_KEPT``: the healthy levels
+of a gear stage recur every episode of a task whose stage is not drawn."""
+_LEVELS_KEPT = 1024
+_LEVELS_LOCK = threading.Lock()  # a batch's steady searches run on threads (kernels.over_scenarios)
 
-    Returns (basis, lam, vecs, inv, forcing, te_forcing, pairs): the eigenvalues are
+
+def _levels(gearbox: Gearbox, keys: Sequence[tuple[float, bool]]) -> list[tuple[np.ndarray, ...]]:
+    """Eigen-decompositions of the state matrix at each (Kg, damped) of ``keys``: Kg [N/m], and without the
+    mesh damping c_m unless ``damped`` (the teeth apart: ``exact_contact``). Those not cached are decomposed
+    together, one stacked LAPACK call (the same bits as one call each).
+
+    Each is (basis, lam, vecs, inv, forcing, te_forcing, pairs): the eigenvalues are
     ordered as the ``pairs`` with positive imaginary part, then the real
     ones, then the conjugates of the first, in the same order. A real state
     has conjugate components on conjugate eigenvalues, so only the first
     ``lam.size - pairs`` are propagated.
     """
+    keys = [(float(kg), bool(damped)) for kg, damped in keys]
+    with _LEVELS_LOCK:
+        missing = [k for k in dict.fromkeys(keys) if (gearbox, *k) not in _LEVELS]
+        if missing:
+            _LEVELS.update({(gearbox, *k): level
+                            for k, level in zip(missing, _decompose(gearbox, missing), strict=True)})
+        out = []
+        for k in keys:
+            _LEVELS.move_to_end((gearbox, *k))
+            out.append(_LEVELS[(gearbox, *k)])
+        while len(_LEVELS) > _LEVELS_KEPT:
+            _LEVELS.popitem(last=False)
+    return out
+
+
+def _decompose(gearbox: Gearbox, keys: list[tuple[float, bool]]) -> list[tuple[np.ndarray, ...]]:
     modal = ModalForm.from_gearbox(gearbox)
     basis = rotation_free_basis(modal)
     n = basis.shape[1]
     u = basis.T @ modal.u
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -(basis.T @ (modal.lam[:, None] * basis) + kg * np.outer(u, u))
-    a[n:, n:] = -(basis.T @ (modal.c[:, None] * basis) + (modal.mesh_damping if damped else 0.0) * np.outer(u, u))
-    lam, vecs = np.linalg.eig(a)
-    # LAPACK (dgeev) returns a conjugate pair consecutively, positive imaginary part first, with
-    # conjugate eigenvectors: pair by position (equal eigenvalues, e.g. at Kg = 0, stay apart).
-    up = np.flatnonzero(lam.imag > 0)
-    order = np.concatenate([up, np.flatnonzero(lam.imag == 0), up + 1])
-    if sorted(order) != list(range(lam.size)) or np.any(lam[up + 1] != np.conj(lam[up])):
-        raise np.linalg.LinAlgError(f"the eigenvalues at Kg = {kg} N/m do not come in conjugate pairs")
-    lam, vecs = lam[order], vecs[:, order]
-    inv = np.linalg.inv(vecs)
-    result = (basis, lam, vecs, inv, inv[:, n:] @ (basis.T @ modal.g), inv[:, n:] @ u, up.size)
-    for x in result[:-1]:
-        x.flags.writeable = False
-    return result
+    stiffness, damping = basis.T @ (modal.lam[:, None] * basis), basis.T @ (modal.c[:, None] * basis)
+    uu = np.outer(u, u)
+    a = np.zeros((len(keys), 2 * n, 2 * n))
+    a[:, :n, n:] = np.eye(n)
+    for i, (kg, damped) in enumerate(keys):
+        a[i, n:, :n] = -(stiffness + kg * uu)
+        a[i, n:, n:] = -(damping + (modal.mesh_damping if damped else 0.0) * uu)
+    lam_all, vecs_all = np.linalg.eig(a)
+    lams, vecs, ups = [], [], []
+    for (kg, _), lam, vec in zip(keys, lam_all, vecs_all, strict=True):
+        # LAPACK (dgeev) returns a conjugate pair consecutively, positive imaginary part first, with
+        # conjugate eigenvectors: pair by position (equal eigenvalues, e.g. at Kg = 0, stay apart).
+        up = np.flatnonzero(lam.imag > 0)
+        order = np.concatenate([up, np.flatnonzero(lam.imag == 0), up + 1])
+        if sorted(order) != list(range(lam.size)) or np.any(lam[up + 1] != np.conj(lam[up])):
+            raise np.linalg.LinAlgError(f"the eigenvalues at Kg = {kg} N/m do not come in conjugate pairs")
+        lams.append(lam[order])
+        vecs.append(vec[:, order])
+        ups.append(up.size)
+    invs = np.linalg.inv(np.stack(vecs))
+    g = basis.T @ modal.g
+    out = []
+    for lam, vec, inv, pairs in zip(lams, vecs, invs, ups, strict=True):
+        result = (basis, lam, vec, inv, inv[:, n:] @ g, inv[:, n:] @ u, pairs)
+        for x in result[:-1]:
+            x.flags.writeable = False
+        out.append(result)
+    return out
 
 
 class ExactSystems:
@@ -107,7 +143,7 @@ class ExactSystems:
 
     def __init__(self, gearboxes: Sequence[Gearbox], meshes: Sequence[MeshStiffness], rows: np.ndarray, h: float):
         per = [np.unique(mesh.values, return_inverse=True) for mesh in meshes]
-        levels = [[_level(gb, float(kg)) for kg in lv] for gb, (lv, _) in zip(gearboxes, per, strict=True)]
+        levels = [_levels(gb, [(kg, True) for kg in lv]) for gb, (lv, _) in zip(gearboxes, per, strict=True)]
         m = levels[0][0][1].size
         shape = (len(meshes), max(len(lv) for lv in levels), m)
         b_count, n_lev, _ = shape
@@ -238,10 +274,12 @@ class ExactSystems:
         """
         out = np.empty((phase.shape[0], steps.size, self.out_rows.shape[3]))
         breaks, _, _, nseg, period = self.mesh
-        kernel = _batch_kernel(int(self.kept.max()))
-        kernel(steps, phase, torque, error, self.h, breaks, nseg, period, self.seg_level, self.lam, self.forcing,
-               self.te_forcing, self.kg_level, self.mesh_damping, self.regular, self.pairs, self.kept, self.trans,
-               self.out_rows, *state, out)
+        z, cursor, last = state
+        over_scenarios(_scenario_kernel(int(self.kept.max())), phase.shape[0], lambda b: (
+            steps, phase[b], torque[b], error[b], self.h, breaks[b], nseg[b], period[b], self.seg_level[b],
+            self.lam[b], self.forcing[b], self.te_forcing[b], self.kg_level[b], self.mesh_damping[b], self.regular[b],
+            self.pairs[b], self.kept[b], self.trans[b], self.out_rows[b], z[0, b], z[1, b], cursor[b], last[b],
+            out[b]))
         return out
 
 
@@ -385,28 +423,15 @@ def _kernel_source(kept: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-_BATCH_SOURCE = """
-
-def batch(steps, phase, tm, te, h, breaks, nseg, period, seg_level, lam, forcing, te_forcing, kg_level, cm,
-          regular, pairs, kept, trans, out_rows, z, cursor, last, out):
-    # Parallel over scenarios; each runs serially on one thread, so results do not depend on the thread count.
-    for b in numba.prange(phase.shape[0]):
-        one(steps, phase[b], tm[b], te[b], h, breaks[b], nseg[b], period[b], seg_level[b], lam[b], forcing[b],
-            te_forcing[b], kg_level[b], cm[b], regular[b], pairs[b], kept[b], trans[b], out_rows[b], z[0, b],
-            z[1, b], cursor[b], last[b], out[b])
-"""
-
-
 @functools.cache
-def _batch_kernel(kept: int):
-    """The compiled batch kernel for ``kept`` propagated coordinates (compiled on first use, then cached on disk)."""
-    source = ("import numba\nimport numpy as np\n\nfrom gear_env.physics.exact import _generic_step\n\n\n"
-              + _kernel_source(kept) + _BATCH_SOURCE)
+def _scenario_kernel(kept: int):
+    """The compiled one-scenario kernel for ``kept`` propagated coordinates (compiled on first use, then cached
+    on disk); a batch runs it per scenario (``over_scenarios``)."""
+    source = "import numpy as np\n\nfrom gear_env.physics.exact import _generic_step\n\n\n" + _kernel_source(kept)
     module, cacheable = generated_module(f"exact_kernel_{kept}", source)
-    # "contract" lets LLVM fuse multiply-adds; the operation order stays fixed. Only the entry
-    # kernel is cached (see physics.kernels); ``one`` is compiled into it.
-    module.one = numba.njit(fastmath={"contract"})(module.propagate)
-    return (entry_kernel if cacheable else numba.njit)(parallel=True)(module.batch)
+    # "contract" lets LLVM fuse multiply-adds; the operation order stays fixed. Only this entry kernel is cached
+    # (see physics.kernels), with ``_generic_step`` compiled into it.
+    return (entry_kernel if cacheable else numba.njit)(fastmath={"contract"}, nogil=True)(module.propagate)
 
 
 def exact_velocities(

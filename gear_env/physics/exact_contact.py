@@ -43,8 +43,8 @@ import numpy as np
 
 from gear_env.physics.contact import gap_table
 from gear_env.physics.dynamics import ModalForm
-from gear_env.physics.exact import _level, _phi012, _regular_factors
-from gear_env.physics.kernels import entry_kernel
+from gear_env.physics.exact import _levels, _phi012, _regular_factors
+from gear_env.physics.kernels import entry_kernel, over_scenarios
 from gear_env.physics.mesh import MeshStiffness, ToothModifier, mesh_segment, pair_profiles
 from gear_env.physics.params import Gearbox
 
@@ -103,7 +103,7 @@ def _contact_model(gearbox: Gearbox, modifiers: tuple[ToothModifier, ...]) -> tu
         index[i, _BACK] = index[i, _ON]  # the back flank: the path's stiffness and the mesh damping, gap -j_bn
     for x in (index, *sg.values()):
         x.flags.writeable = False
-    return sg, list(table), index, [_level(gearbox, kg, damped) for kg, damped in table]
+    return sg, list(table), index, _levels(gearbox, list(table))
 
 
 class ContactSystems:
@@ -206,10 +206,13 @@ class ContactSystems:
         """
         out = np.empty((phase.shape[0], steps.size, self.out_rows.shape[3]))
         force = np.empty((phase.shape[0], steps.size))
-        _contact_batch(
-            steps, phase, torque, error, self.h, self.breaks, self.nseg, self.period, self.segments, self.gaps,
-            self.mesh_damping, self.level_of, self.lam, self.forcing, self.te_forcing, self.kg, self.cm, self.vecs,
-            self.inv, self.kept, self.pairs, self.out_rows, self.mesh_rows, self.regular, *state, out, force)
+        z, cursor, last = state
+        over_scenarios(_contact_scenario, phase.shape[0], lambda b: (
+            steps, phase[b], torque[b], error[b], self.h, self.breaks[b], self.nseg[b], self.period[b],
+            self.segments[b], self.gaps[b], self.mesh_damping[b], self.level_of[b], self.lam[b], self.forcing[b],
+            self.te_forcing[b], self.kg[b], self.cm[b], self.vecs[b], self.inv[b], self.kept[b], self.pairs[b],
+            self.out_rows[b], self.mesh_rows[b], self.regular[b], z[0, b], z[1, b], cursor[b], last[b], out[b],
+            force[b]))
         return out, force
 
 
@@ -379,7 +382,7 @@ def _contact_step(p0, dp, hstep, f0, df, ea, de, h, turn, seg, mode, lev, breaks
     """One step with whatever contact events and segment breaks it holds, on the state (zr, zi).
 
     Phase p0 + dp s, torque f0 + df s and transmission error ea + de s are linear in the step's fraction s.
-    On a regular step (no break, the regular length) (tr, ti) must hold its end as ``_contact_one`` propagated
+    On a regular step (no break, the regular length) (tr, ti) must hold its end as ``_contact_scenario`` propagated
     it, the law's mode having changed there.
     Returns (turn, seg, mode, lev, force): the cursor after the step and the law's force at its end, where
     its mode was last checked.
@@ -450,10 +453,10 @@ def _contact_step(p0, dp, hstep, f0, df, ea, de, h, turn, seg, mode, lev, breaks
             lev = new
 
 
-@numba.njit(fastmath={"contract"})
-def _contact_one(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
-                 te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, zr, zi, cursor, last, out,
-                 force):
+@entry_kernel(fastmath={"contract"}, nogil=True)
+def _contact_scenario(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam,
+                      forcing, te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, zr, zi,
+                      cursor, last, out, force):
     m, n = zr.size, gaps.shape[1]
     full = np.empty(m, np.complex128)
     x = np.empty(m)
@@ -523,14 +526,3 @@ def _contact_one(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, 
             last[r] = y
         force[i] = fend
     cursor[0], cursor[1], cursor[2] = turn, seg, mode
-
-
-@entry_kernel(parallel=True)
-def _contact_batch(steps, phase, tm, te, h, breaks, nseg, period, segments, gaps, cmesh, level_of, lam, forcing,
-                   te_forcing, kg, cm, vecs, inv, kept, pairs, out_rows, mesh_rows, regular, z, cursor, last, out,
-                   force):
-    # Parallel over scenarios; each runs serially on one thread, so results do not depend on the thread count.
-    for b in numba.prange(phase.shape[0]):
-        _contact_one(steps, phase[b], tm[b], te[b], h, breaks[b], nseg[b], period[b], segments[b], gaps[b], cmesh[b],
-                     level_of[b], lam[b], forcing[b], te_forcing[b], kg[b], cm[b], vecs[b], inv[b], kept[b], pairs[b],
-                     out_rows[b], mesh_rows[b], regular[b], z[0, b], z[1, b], cursor[b], last[b], out[b], force[b])

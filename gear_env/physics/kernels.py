@@ -18,6 +18,14 @@ tests/test_kernels.py checks both rules on the package's source, and
 tests/test_simulate.py checks the bits across processes with an empty, a
 partly filled and a full cache.
 
+The exact solver runs a batch one scenario per call of a one-scenario kernel
+that releases the GIL, on a pool of ``numba.get_num_threads()`` Python threads
+(``over_scenarios``), not in a ``numba.prange`` loop: the loop's parallel
+wrapper cost 2.6-5.7 s of the first compile for each of its two kernels (the
+contact law's and the linear mesh's), and the bits are the same (each
+scenario runs serially on one thread either way). Its steady search, Python
+around the kernels, runs on the same pool.
+
 The cache lives under ``kernel_dir() / <hash of the package's source>``:
 numba keys a cached kernel on its own file's time stamp only, so an edit to a
 callee in another file would otherwise load a stale kernel. Numba caches only
@@ -27,6 +35,7 @@ written there as modules named by the hash of their source.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import functools
 import hashlib
@@ -34,13 +43,16 @@ import importlib.util
 import os
 import sys
 import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
 import numba
 from numba.core import config, event
 
-__all__ = ["announce_compile_for_workers", "entry_kernel", "generated_module", "kernel_dir", "quiet_worker"]
+__all__ = ["cache_is_empty", "compile_before_workers", "entry_kernel", "generated_module", "kernel_dir",
+           "over_scenarios", "quiet_worker"]
 
 
 def kernel_dir() -> Path:
@@ -112,8 +124,8 @@ def generated_module(name: str, source: str) -> tuple[ModuleType, bool]:
     return module, True
 
 
-NOTICE = ("gear-env: compiling the numerical kernels (about a minute of CPU, once per version of the package: "
-          "later processes load them from numba's disk cache)")
+NOTICE = ("gear-env: compiling the numerical kernels (20-30 s of CPU, once per version of the package: later "
+          "processes load them from numba's disk cache)")
 
 
 class _CompileNotice(event.Listener):
@@ -138,14 +150,51 @@ _NOTICE = _CompileNotice()
 event.register("numba:compile", _NOTICE)
 
 
-def announce_compile_for_workers() -> None:
-    """Before starting worker processes: say the notice here, once, if this version's cache is still empty,
-    and never in the workers (``quiet_worker``), which would each say it."""
-    if not any(kernel_dir().rglob("*.nbi")):  # numba files them under folders named after the sources
+def cache_is_empty() -> bool:
+    """Whether this version's kernel cache holds nothing yet: a first-ever run (ask before compiling anything)."""
+    return not any(kernel_dir().rglob("*.nbi"))  # numba files them under folders named after the sources
+
+
+def compile_before_workers(warm: Callable[[], None]) -> None:
+    """Before starting worker processes, on a first-ever run (``cache_is_empty``): compile here, once, the
+    kernels ``warm`` runs, so that the workers load them from the disk cache instead of each compiling them;
+    said on stderr before (unless this process said it already) and when done. The workers stay quiet
+    (``quiet_worker``)."""
+    if not _NOTICE.said:
         _NOTICE.said = True
         print(NOTICE, file=sys.stderr, flush=True)
+    start = time.process_time()
+    warm()
+    print(f"gear-env: kernels compiled in {time.process_time() - start:.0f} s of CPU; the workers load them from "
+          "the disk cache", file=sys.stderr, flush=True)
 
 
 def quiet_worker() -> None:
     """In a worker process: its compiling was announced by the process that started it."""
     _NOTICE.said = True
+
+
+def over_scenarios(work: Callable, count: int, arguments: Callable[[int], tuple]) -> list:
+    """``[work(*arguments(b)) for b in range(count)]``, on ``numba.get_num_threads()`` threads (one in a
+    dataset's worker process, which sets it). ``work`` releases the GIL where it spends its time (a kernel
+    compiled with ``nogil=True``, or Python around such kernels and numpy's linear algebra). Each scenario
+    runs on one thread, so the results do not depend on the thread count."""
+    threads = min(numba.get_num_threads(), count)
+    if threads <= 1:
+        return [work(*arguments(b)) for b in range(count)]
+    pool = _pool(threads)
+    futures = [pool.submit(work, *arguments(b)) for b in range(count)]
+    try:
+        return [f.result() for f in futures]
+    except BaseException:  # an error or Ctrl-C: the scenarios not yet started are dropped, not run for nobody
+        for f in futures:
+            f.cancel()
+        raise
+
+
+@functools.cache
+def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
+    return concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="gear_env-kernel")
+
+
+os.register_at_fork(after_in_child=_pool.cache_clear)  # a forked child has none of its parent's threads
