@@ -57,12 +57,17 @@ band_Hz = [0.0, 8000.0]
 """
 
 
+def _built(tmp_path_factory, name: str, recipe: str):
+    """The dataset of ``recipe``, built in a folder of its own."""
+    base = tmp_path_factory.mktemp(name)
+    (base / f"{name}.toml").write_text(recipe)
+    build_dataset(base / f"{name}.toml", base / "data", workers=1)
+    return base / "data"
+
+
 @pytest.fixture(scope="module")
 def machines(tmp_path_factory):
-    base = tmp_path_factory.mktemp("machines")
-    (base / "machines.toml").write_text(MACHINES)
-    build_dataset(base / "machines.toml", base / "data", workers=1)
-    return base / "data"
+    return _built(tmp_path_factory, "machines", MACHINES)
 
 
 def test_the_novelty_score_is_ledoit_wolf_mahalanobis_over_the_leave_one_out_scale():
@@ -283,17 +288,14 @@ def test_the_active_env_looks_again_at_other_load_levels_of_the_same_machine():
 
 
 LEVELS = MACHINES.replace("baseline_windows = 5", "baseline_windows = 0\nshared_fault = true").replace(
-    "windows = 3", "windows = 3").replace("fault_probability = 1.0", "fault_probability = 0.5").replace(
-    "duration_s = 0.15", "duration_s = 0.2").replace("machines = 2", "machines = 4")
+    "fault_probability = 1.0", "fault_probability = 0.5").replace("duration_s = 0.15", "duration_s = 0.2").replace(
+    "machines = 2", "machines = 4")
 
 
 @pytest.fixture(scope="module")
 def levels(tmp_path_factory):
     """Machines at three load levels each, one condition per machine, no history."""
-    base = tmp_path_factory.mktemp("levels")
-    (base / "levels.toml").write_text(LEVELS)
-    build_dataset(base / "levels.toml", base / "data", workers=1)
-    return base / "data"
+    return _built(tmp_path_factory, "levels", LEVELS)
 
 
 def test_a_machine_with_a_shared_fault_is_one_condition_at_several_loads(levels):
