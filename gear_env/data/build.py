@@ -41,7 +41,7 @@ from gear_env.data.recipe import Recipe, load_recipe, parse_recipe
 from gear_env.data.store import LABEL_FIELDS, Store, probe_shapes, recover_swap, tacho_capacity
 from gear_env.detectability import detectability_dB
 from gear_env.features import featurize
-from gear_env.physics.kernels import cache_is_empty, compile_before_workers
+from gear_env.physics.kernels import compile_before_workers
 from gear_env.simulation import simulate_batch
 
 __all__ = ["CPU_SECONDS_PER_SAMPLE", "MAX_CPU_HOURS", "build_dataset", "compute_chunk", "estimate_build"]
@@ -210,13 +210,12 @@ def build_dataset(recipe_path: str | Path, out: str | Path, *, workers: int | No
         raise ValueError(f"--max-cpu-hours = {max_cpu_hours!r} must be a number > 0")
     out = _out_path(out)
     note = note or _stderr
-    first_ever = cache_is_empty()  # asked before the estimate's probe compiles the features' kernels
     estimate = _check_budget(recipe, out, workers, scheduler, max_cpu_hours)
     with build_lock(out), _stop_on_signals():
         recovered = recover_swap(out)
         if recovered:
             note(recovered)
-        store = _build(recipe, out, workers, scheduler, overwrite, progress, lambda: note(estimate), first_ever)
+        store = _build(recipe, out, workers, scheduler, overwrite, progress, lambda: note(estimate))
         if store.path != out:
             store = store.replace(out)
     return store
@@ -249,12 +248,11 @@ def _stop_on_signals():
         signal.signal(signal.SIGTERM, previous)
 
 
-def _build(recipe, out: Path, workers, scheduler, overwrite: bool, progress, started: Callable[[], None],
-           first_ever: bool) -> Store:
+def _build(recipe, out: Path, workers, scheduler, overwrite: bool, progress, started: Callable[[], None]) -> Store:
     # The pool first: a scheduler that does not answer fails before the disk is touched.
     pool = _executor(workers, scheduler)
     started()
-    if first_ever and isinstance(pool, cf.ProcessPoolExecutor):  # its processes start at the first chunk
+    if isinstance(pool, cf.ProcessPoolExecutor):  # its processes start at the first chunk
         compile_before_workers(lambda: _warm(recipe))
     try:
         store = _fill(pool, recipe, out, overwrite, progress)
@@ -383,8 +381,8 @@ def _executor(workers: int | None, scheduler: str | None) -> cf.Executor:
     n = workers or os.cpu_count() or 1
     if n == 1:
         return _InProcess()
-    # spawn: numba's threads and fork do not mix. Each worker loads the kernels from the disk cache, and
-    # compiles any it meets that are not there (on a first-ever run ``_build`` compiles them here first).
+    # spawn: numba's threads and fork do not mix. Each worker loads the kernels from the disk cache, where
+    # ``_build`` has them compiled first, and compiles any other it meets.
     return cf.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
 
 

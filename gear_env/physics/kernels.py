@@ -51,8 +51,8 @@ from types import ModuleType
 import numba
 from numba.core import config, event
 
-__all__ = ["cache_is_empty", "compile_before_workers", "entry_kernel", "generated_module", "kernel_dir",
-           "over_scenarios", "quiet_worker"]
+__all__ = ["compile_before_workers", "entry_kernel", "generated_module", "kernel_dir", "over_scenarios",
+           "quiet_worker"]
 
 
 def kernel_dir() -> Path:
@@ -129,18 +129,22 @@ NOTICE = ("gear-env: compiling the numerical kernels (20-30 s of CPU, once per v
 
 
 class _CompileNotice(event.Listener):
-    """Says once per process, on stderr, that a cached gear_env kernel is being compiled (a cache miss)."""
+    """Says once per process, on stderr, that a cached gear_env kernel is being compiled (a cache miss), and
+    counts them (``compiled``)."""
 
     def __init__(self):
         self.said = False
+        self.compiled = 0
 
     def on_start(self, ev):
         dispatcher = ev.data["dispatcher"]
         module = getattr(dispatcher.py_func, "__module__", "") or ""
-        if self.said or not module.startswith("gear_env") or dispatcher.stats.cache_path is None:
+        if not module.startswith("gear_env") or dispatcher.stats.cache_path is None:
             return
-        self.said = True
-        print(NOTICE, file=sys.stderr, flush=True)
+        self.compiled += 1
+        if not self.said:
+            self.said = True
+            print(NOTICE, file=sys.stderr, flush=True)
 
     def on_end(self, ev):
         pass
@@ -150,23 +154,16 @@ _NOTICE = _CompileNotice()
 event.register("numba:compile", _NOTICE)
 
 
-def cache_is_empty() -> bool:
-    """Whether this version's kernel cache holds nothing yet: a first-ever run (ask before compiling anything)."""
-    return not any(kernel_dir().rglob("*.nbi"))  # numba files them under folders named after the sources
-
-
 def compile_before_workers(warm: Callable[[], None]) -> None:
-    """Before starting worker processes, on a first-ever run (``cache_is_empty``): compile here, once, the
-    kernels ``warm`` runs, so that the workers load them from the disk cache instead of each compiling them;
-    said on stderr before (unless this process said it already) and when done. The workers stay quiet
-    (``quiet_worker``)."""
-    if not _NOTICE.said:
-        _NOTICE.said = True
-        print(NOTICE, file=sys.stderr, flush=True)
-    start = time.process_time()
+    """Before starting worker processes: run ``warm`` here. It loads the kernels it runs from the disk cache,
+    or where they are not there yet (a first-ever run) compiles and caches them, once, for the workers, which
+    would each compile them otherwise. Compiling is said on stderr (``NOTICE``, once per process) and when
+    done; the workers stay quiet (``quiet_worker``)."""
+    compiled, start = _NOTICE.compiled, time.process_time()
     warm()
-    print(f"gear-env: kernels compiled in {time.process_time() - start:.0f} s of CPU; the workers load them from "
-          "the disk cache", file=sys.stderr, flush=True)
+    if _NOTICE.compiled > compiled:
+        print(f"gear-env: kernels compiled in {time.process_time() - start:.0f} s of CPU; the workers load them "
+              "from the disk cache", file=sys.stderr, flush=True)
 
 
 def quiet_worker() -> None:
