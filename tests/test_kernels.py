@@ -138,5 +138,7 @@ def test_over_scenarios_keeps_the_order_and_raises_a_scenarios_error():
             assert over_scenarios(lambda a, b: a * b, 5, lambda b: (b, 10)) == [0, 10, 20, 30, 40]
             with pytest.raises(ZeroDivisionError):
                 over_scenarios(lambda b: 1 // b, 3, lambda b: (b - 1,))
+            nested = over_scenarios(lambda b: over_scenarios(lambda c: b + c, 2, lambda c: (c,)), 3, lambda b: (b,))
+            assert nested == [[0, 1], [1, 2], [2, 3]]  # a call from the pool's threads runs there, serially
     finally:
         numba.set_num_threads(threads)

@@ -43,6 +43,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -175,9 +176,10 @@ def over_scenarios(work: Callable, count: int, arguments: Callable[[int], tuple]
     """``[work(*arguments(b)) for b in range(count)]``, on ``numba.get_num_threads()`` threads (one in a
     dataset's worker process, which sets it). ``work`` releases the GIL where it spends its time (a kernel
     compiled with ``nogil=True``, or Python around such kernels and numpy's linear algebra). Each scenario
-    runs on one thread, so the results do not depend on the thread count."""
+    runs on one thread, so the results do not depend on the thread count. Called from one of the pool's own
+    threads it runs serially (the pool's threads waiting on the pool would deadlock)."""
     threads = min(numba.get_num_threads(), count)
-    if threads <= 1:
+    if threads <= 1 or threading.current_thread().name.startswith(_POOL_NAME):
         return [work(*arguments(b)) for b in range(count)]
     pool = _pool(threads)
     futures = [pool.submit(work, *arguments(b)) for b in range(count)]
@@ -189,9 +191,12 @@ def over_scenarios(work: Callable, count: int, arguments: Callable[[int], tuple]
         raise
 
 
+_POOL_NAME = "gear_env-kernel"
+
+
 @functools.cache
 def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
-    return concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="gear_env-kernel")
+    return concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix=_POOL_NAME)
 
 
 os.register_at_fork(after_in_child=_pool.cache_clear)  # a forked child has none of its parent's threads
