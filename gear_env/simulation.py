@@ -545,12 +545,12 @@ def _run_exact(drive: _Drive, mix: np.ndarray, block_steps: int | None):
                      for b, (m, mesh) in enumerate(zip(modals, drive.meshes, strict=True))])
     state = systems.start(eta0, start)
     steady = scenarios[0].solver.start in ("steady", "auto")
+    search = [(systems, drive, b, s, start[b], torque[b, 0], state) for b, s in enumerate(scenarios)]
     if steady:  # each scenario writes its own rows of the state
-        over_scenarios(_steady, nb, lambda b: (systems, drive, b, scenarios[b], start[b], torque[b, 0], state))
+        over_scenarios(_steady, nb, search.__getitem__)
     if scenarios[0].solver.contact:
-        modal = np.stack(over_scenarios(_steady_contact, nb, lambda b: (
-            systems, drive, b, scenarios[b], start[b], torque[b, 0], state)) if steady
-            else [systems.modal_state(b, state) for b in range(nb)])
+        modal = np.stack(over_scenarios(_steady_contact, nb, search.__getitem__) if steady
+                         else [systems.modal_state(b, state) for b in range(nb)])
         systems = ContactSystems(gearboxes, [[s.fault] if s.fault else [] for s in scenarios], rows, tl.dt)
         state = systems.start(modal[:, 0], modal[:, 1], start, drive.error(start[:, None])[:, 0])
         propagate = systems.propagate

@@ -319,8 +319,10 @@ class _ActiveReplay:
                              f"{manifest['sample_rate_Hz']} Hz on channels {list(manifest['channels'])}; the env "
                              f"needs {env.max_windows} windows of {d.window_s:g} s ({need:g} s) at {fs} Hz on "
                              f"{list(env.channels)}")
-        self.records = [[i] for i in range(len(self.data))]
-        if env.loads > 1:
+        # Each episode's stored records, one per load level.
+        if env.loads == 1:
+            self.records = [[i] for i in range(len(self.data))]
+        else:
             machines = manifest.get("machines") or {}
             if not machines.get("shared_fault") or machines["windows"] < env.loads:
                 have = (f"machines of {machines['windows']} later windows, shared_fault = "
