@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from simulator import cpu_name  # benchmarks/ is on the path when run as a script
 
 from gear_env import ScenarioSampler, simulate
 from gear_env.data import build_dataset
@@ -30,11 +31,6 @@ from gear_env.learn import save_model, train_classifier
 from gear_env.records import read_record
 
 FEATURES = ("spectrum", "swvd", "order", "order_swvd", "envelope_order", "indicators")
-
-
-def _cpu() -> str:
-    out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-    return next((line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")), "?")
 
 
 def _median_s(run, repeats: int = 3) -> float:
@@ -60,7 +56,7 @@ def main() -> None:
     record.write_bytes(gzip.compress(("\n".join(lines) + "\n").encode()))
     tacho = out / "tacho.csv"
     np.savetxt(tacho, response.tacho_times_s, fmt="%.9f")
-    print(f"CPU: {_cpu()}; record: 10 s x 4 channels at 20 kHz, {record.stat().st_size / 1e6:.1f} MB gzipped CSV")
+    print(f"CPU: {cpu_name()}; record: 10 s x 4 channels at 20 kHz, {record.stat().st_size / 1e6:.1f} MB gzipped CSV")
     print("| model | library (read + diagnose) | CLI (fresh process) | windows |")
     print("|---|---|---|---|")
     for feature in FEATURES:

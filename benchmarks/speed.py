@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import subprocess
 import time
 
 import numpy as np
+from simulator import cpu_name  # benchmarks/ is on the path when run as a script
 
 from gear_env import RandomLoad, SawtoothLoad, Scenario, ScenarioSampler, Sensor, simulate
 from gear_env.features.speed import STRONG_CONTRAST, band_limited, estimate_speed
@@ -42,12 +42,6 @@ CLEAN_LOADS = {
     "random": RandomLoad(),
     "digging": DiggingLoad(),
 }
-
-
-def cpu_name() -> str:
-    """lscpu's "Model name"."""
-    out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-    return next((line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")), "?")
 
 
 def rms_percent(estimate: np.ndarray, reference: np.ndarray) -> float:

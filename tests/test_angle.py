@@ -107,6 +107,16 @@ def test_batches_equal_single_calls_and_bad_input_is_named():
         OrderWignerVille(samples_per_rev=100.5)
 
 
+def test_order_stft_on_torch_agrees_with_numpy():
+    _, theta, pulses = shaft(22.0, 0.15, 3.0)
+    x = np.stack([mesh(theta), mesh(theta, 0.3)])
+    kw = dict(samples_per_rev=128, revolutions=6, window_length=255, hop=64, scale="linear")
+    a = OrderSTFT(**kw)(x, FS, pulses)
+    b = OrderSTFT(backend="torch", device="cpu", **kw)(x, FS, pulses)
+    np.testing.assert_allclose(b.values, a.values, rtol=1e-6, atol=1e-6 * np.abs(a.values).max())
+    assert all(np.array_equal(a.axes[k], b.axes[k]) for k in a.axes)
+
+
 def test_featurize_runs_time_and_angle_extractors_as_their_direct_calls():
     from gear_env.features import Spectrum, featurize
 

@@ -25,7 +25,7 @@ from gear_env import (
     simulate_batch,
 )
 from gear_env.cli import main
-from gear_env.features import EnvelopeSpectrum, Spectrum, WignerVille
+from gear_env.features import STFT, EnvelopeSpectrum, OrderSTFT, Spectrum, WignerVille
 from gear_env.physics.errors import ManufacturingErrors
 from gear_env.physics.rating import Rating
 from gear_env.physics.tolerances import tolerances
@@ -98,6 +98,10 @@ CASES = [
      r"WignerVille.device = 'abc' must be None or a torch device"),
     ("a device the numpy backend would ignore", lambda: WignerVille(fs_Hz=2e4, device="cuda"),
      r"WignerVille.device = 'cuda' needs backend = 'torch'"),
+    ("an STFT backend that is not one", lambda: STFT(fs_Hz=2e4, backend="cupy"),
+     r"STFT.backend = 'cupy' must be one of \('numpy', 'torch'\)"),
+    ("an order map's device without torch", lambda: OrderSTFT(device="cuda:0"),
+     r"OrderSTFT.device = 'cuda:0' needs backend = 'torch'"),
     ("an envelope without a band", lambda: EnvelopeSpectrum(fs_Hz=2e4, band_Hz=None),
      r"EnvelopeSpectrum.band_Hz = None: the envelope needs a \(low, high\) band"),
     ("a feature at 1e300 Hz", lambda: Spectrum(fs_Hz=1e300),

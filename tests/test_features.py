@@ -5,6 +5,7 @@ import pytest
 from scipy import signal
 
 from gear_env.features import STFT, EnvelopeSpectrum, Feature, Spectrum, WignerVille, compact, harmonic_band
+from gear_env.features.stft import _torch_stft
 
 FS = 20000.0
 T = np.arange(8000) / FS
@@ -125,6 +126,23 @@ def test_torch_backend_agrees_with_numpy():
         fa, fb = a(x), b(x)
         assert fb.values.shape == fa.values.shape == (2, 3) + fa.shape and fb.values.dtype == np.float32
         np.testing.assert_allclose(fb.values, fa.values, rtol=1e-5, atol=1e-5 * np.abs(fa.values).max())
+
+
+def test_torch_stft_agrees_with_scipy_s():
+    """The torch STFT takes the same slices as ``ShortTimeFFT`` (even and odd windows, a hop that does not
+    divide the window, a band): float64 maps within 1e-12 of their peak, the same axes."""
+    x = np.random.default_rng(4).standard_normal((2, 3, 3001))
+    for kw in (dict(), dict(window_length=255, hop=37, window="hamming", band_Hz=(1000.0, 4000.0), scale="linear"),
+               dict(window_length=256, hop=256, scale="linear")):
+        a, b = STFT(fs_Hz=FS, **kw), STFT(fs_Hz=FS, backend="torch", device="cpu", **kw)
+        p0, p1 = a.slices(x.shape[-1])
+        ref = np.abs(a.transform.stft(x, p0=p0, p1=p1, axis=-1))
+        np.testing.assert_allclose(_torch_stft(x, b.transform, p0, p1, "cpu"), ref, rtol=0,
+                                   atol=1e-12 * ref.max())
+        fa, fb = a(x), b(x)
+        assert fb.values.shape == fa.values.shape == (2, 3) + fa.shape and fb.values.dtype == np.float32
+        np.testing.assert_allclose(fb.values, fa.values, rtol=1e-6, atol=1e-6 * np.abs(fa.values).max())
+        assert all(np.array_equal(fa.axes[k], fb.axes[k]) for k in fa.axes)
 
 
 def test_batches_give_the_same_as_one_signal_at_a_time():

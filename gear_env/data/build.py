@@ -38,19 +38,29 @@ from pathlib import Path
 import numpy as np
 
 from gear_env.data.recipe import Recipe, load_recipe, parse_recipe
-from gear_env.data.store import LABEL_FIELDS, Store, probe_shapes, recover_swap, tacho_capacity
+from gear_env.data.store import (
+    LABEL_FIELDS,
+    Store,
+    probe_feature_seconds,
+    probe_shapes,
+    recover_swap,
+    tacho_capacity,
+)
 from gear_env.detectability import detectability_dB
 from gear_env.features import featurize
 from gear_env.physics.kernels import compile_before_workers
 from gear_env.simulation import simulate_batch
 
-__all__ = ["CPU_SECONDS_PER_SAMPLE", "MAX_CPU_HOURS", "build_dataset", "compute_chunk", "estimate_build"]
+__all__ = ["MAX_CPU_HOURS", "SIMULATION_CPU_SECONDS_PER_SAMPLE", "WINDOW_CPU_SECONDS", "build_dataset",
+           "compute_chunk", "estimate_build"]
 
-CPU_SECONDS_PER_SAMPLE = 1.5e-5
-"""CPU time of a window per sample simulated (warm-up included), its nine features and the paired
-detectability run included: about 0.1 CPU-s per 0.25 s window at 20 kHz (0.35 s simulated), measured building
-``ood-smoke`` with compiled kernels on 2 cores of an AMD EPYC (304 windows in 10.5 s). A rough scale for the
-estimate: gearboxes, faults, features and CPUs (3-5x apart) vary it."""
+SIMULATION_CPU_SECONDS_PER_SAMPLE = 1.55e-6
+WINDOW_CPU_SECONDS = 8e-3
+"""A window's simulation, its paired detectability run included, costs WINDOW_CPU_SECONDS plus
+SIMULATION_CPU_SECONDS_PER_SAMPLE per sample simulated (warm-up included): a line fitted to the default task's
+windows of 0.1-2 s at 20 kHz (15-72 ms each), one thread of an AMD EPYC with compiled kernels. The features'
+cost is timed on the recipe's own probe window (``probe_feature_seconds``). A rough figure for the estimate:
+gearboxes, faults and CPUs (3-5x apart) vary it."""
 
 MAX_CPU_HOURS = 1000.0
 """The default budget of a build in CPU-hours (``build_dataset(max_cpu_hours=)``, ``--max-cpu-hours``)."""
@@ -112,10 +122,12 @@ def _init_worker() -> None:
 
 
 def estimate_build(recipe: Recipe, workers: int = 1) -> dict[str, float]:
-    """What building ``recipe`` takes: ``windows``, ``cpu_hours`` (at ``CPU_SECONDS_PER_SAMPLE``),
+    """What building ``recipe`` takes: ``windows``, ``cpu_hours`` (the simulation at ``WINDOW_CPU_SECONDS`` and
+    ``SIMULATION_CPU_SECONDS_PER_SAMPLE``, the features as timed on the probe),
     ``disk_bytes`` (the arrays uncompressed: float data barely compresses) and ``memory_bytes`` (one
     chunk's simulated responses and features, times ``workers``)."""
     shapes = probe_shapes(recipe)
+    feature_s = probe_feature_seconds(recipe)
     feature_values = sum(math.prod(shape) for shape, _ in shapes.values())
     windows = cpu_s = disk = chunk = 0.0
     for spec in recipe.splits.values():
@@ -126,7 +138,7 @@ def estimate_build(recipe: Recipe, workers: int = 1) -> dict[str, float]:
         if recipe.store_signals:
             per_window += 4 * len(s.channels) * n + 8 * tacho_capacity(s)
         windows += spec.size
-        cpu_s += spec.size * simulated * CPU_SECONDS_PER_SAMPLE
+        cpu_s += spec.size * (WINDOW_CPU_SECONDS + simulated * SIMULATION_CPU_SECONDS_PER_SAMPLE + feature_s)
         disk += spec.size * per_window
         chunk = max(chunk, recipe.chunk_size * 8 * (simulated * (len(s.channels) + _RESPONSE_ARRAYS)
                                                     + feature_values))
@@ -157,7 +169,7 @@ def _check_budget(recipe: Recipe, out: Path, workers: int | None, scheduler: str
                          "lower chunk_size or --workers")
     minutes = 60 * e["cpu_hours"]
     wall = "on the cluster" if scheduler else f"about {minutes / workers:.2g} min on {workers} workers"
-    return (f"{recipe.name}: {size}, roughly {minutes:.2g} CPU-min ({wall}, at the default task's cost per sample) "
+    return (f"{recipe.name}: {size}, roughly {minutes:.2g} CPU-min ({wall}, at the default task's simulation cost) "
             f"and {_size(e['disk_bytes'])} on disk")
 
 

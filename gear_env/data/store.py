@@ -38,6 +38,7 @@ import json
 import os
 import shutil
 import stat
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -104,11 +105,17 @@ def _package_version() -> str:
 def probe_shapes(recipe: Recipe) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]]:
     """Per-sample shape (channels, *feature shape) and axes of every feature, from a probe signal (kept for
     the last few recipes: the build's estimate and its store ask for the same)."""
-    return _probe(recipe.text)
+    return _probe(recipe.text)[0]
+
+
+def probe_feature_seconds(recipe: Recipe) -> float:
+    """CPU seconds the recipe's features take on one window (timed on the probe signal, after a first call
+    that compiles or loads their kernels)."""
+    return _probe(recipe.text)[1]
 
 
 @functools.lru_cache(maxsize=4)
-def _probe(text: str) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]]:
+def _probe(text: str) -> tuple[dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]], float]:
     recipe = parse_recipe(text)
     sampler = next(iter(recipe.splits.values())).sampler
     n = int(round(sampler.duration_s * sampler.sample_rate_Hz))
@@ -119,7 +126,10 @@ def _probe(text: str) -> dict[str, tuple[tuple[int, ...], dict[str, np.ndarray]]
     revs = max([p.get("revolutions") or 0 for p in recipe.feature_params.values()], default=0)
     tacho = np.linspace(0.0, (n - 1) / fs, revs + 2)
     features = featurize(recipe.features, x, fs, [tacho])
-    return {name: (f.values.shape[1:], f.axes) for name, f in features.items()}  # per sample: channel first
+    start = time.process_time()
+    featurize(recipe.features, x, fs, [tacho])
+    seconds = time.process_time() - start
+    return {name: (f.values.shape[1:], f.axes) for name, f in features.items()}, seconds  # per sample: channel first
 
 
 MANIFEST_KEYS = ("package", "package_version", "recipe_name", "recipe_text", "recipe_sha256", "seed", "chunk_size",

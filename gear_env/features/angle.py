@@ -35,10 +35,10 @@ from functools import cached_property
 
 import numpy as np
 
-from gear_env.features.base import Feature, Scale, check_positive_int
+from gear_env.features.base import Backend, Feature, Scale, check_positive_int
 from gear_env.features.order import _check_samples_per_rev, _order_track, _revolutions
 from gear_env.features.stft import STFT
-from gear_env.features.wigner import Backend, WignerVille
+from gear_env.features.wigner import WignerVille
 
 __all__ = ["OrderSTFT", "OrderWignerVille"]
 
@@ -87,6 +87,7 @@ class OrderSTFT:
     band_orders : (float, float) or None
         Orders kept (None: 0 to samples_per_rev / 2).
     scale : "linear" or "dB"
+    backend, device : as in ``STFT`` (the order tracking runs on the CPU either way).
 
     Output: ``(*batch, n_order, n_rev)`` float32, axes ``{"order", "revolution"}``
     (the revolution of each window's centre, from the first pulse).
@@ -99,6 +100,8 @@ class OrderSTFT:
     window: str = "hann"
     band_orders: tuple[float, float] | None = None
     scale: Scale = "dB"
+    backend: Backend = "numpy"
+    device: str | None = None
 
     def __post_init__(self) -> None:
         _check_samples_per_rev("OrderSTFT", self.samples_per_rev)
@@ -113,7 +116,8 @@ class OrderSTFT:
     def stft(self) -> STFT:
         """The STFT on the angle grid."""
         return _inner("OrderSTFT", STFT, fs_Hz=float(self.samples_per_rev), window_length=self.window_length,
-                      hop=self.hop, window=self.window, band_Hz=self.band_orders, scale=self.scale)
+                      hop=self.hop, window=self.window, band_Hz=self.band_orders, scale=self.scale,
+                      backend=self.backend, device=self.device)
 
     def __call__(self, x: np.ndarray, fs_Hz: float, tacho_times_s: np.ndarray) -> Feature:
         """The map of ``x`` (*batch, n) sampled at ``fs_Hz`` [Hz], with the shaft's pulses ``tacho_times_s`` [s]."""

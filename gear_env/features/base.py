@@ -10,6 +10,7 @@ plots agree on what every entry means.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal, get_args
@@ -20,10 +21,12 @@ from scipy import signal
 from gear_env.physics.params import check_range
 
 __all__ = [
+    "Backend",
     "Feature",
     "Scale",
     "as_signals",
     "butter_sos",
+    "check_backend",
     "check_band",
     "check_fs",
     "MAX_BINS",
@@ -34,7 +37,11 @@ __all__ = [
     "check_window",
     "crop",
     "to_scale",
+    "torch_device",
 ]
+
+Backend = Literal["numpy", "torch"]
+"""Where a map is computed: numpy and compiled loops on the CPU, or torch on a device (CUDA when present)."""
 
 Scale = Literal["linear", "dB"]
 """Output scale of magnitude features: linear amplitude, or 20 log10(amplitude) (dB re 1 unit)."""
@@ -171,3 +178,22 @@ def to_scale(amplitude: np.ndarray, scale: str) -> np.ndarray:
     return np.asarray(amplitude, dtype=np.float32)
 
 
+
+
+def check_backend(owner: str, backend: str, device: str | None) -> None:
+    """Raise ``ValueError`` unless ``backend`` is a ``Backend`` and ``device`` None or a torch device for it."""
+    if backend not in get_args(Backend):
+        raise ValueError(f"{owner}.backend = {backend!r} must be one of {get_args(Backend)}")
+    if device is not None and not (isinstance(device, str) and re.fullmatch(r"(cpu|cuda|mps|xpu)(:\d+)?", device)):
+        raise ValueError(f"{owner}.device = {device!r} must be None or a torch device such as 'cpu', 'cuda' or "
+                         "'cuda:1'")
+    if device is not None and backend != "torch":
+        raise ValueError(f"{owner}.device = {device!r} needs backend = 'torch' (backend = {backend!r} runs on the "
+                         "CPU)")
+
+
+def torch_device(device: str | None):
+    """The ``torch.device`` a torch backend runs on: ``device``, or CUDA when present, else the CPU."""
+    import torch
+
+    return torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))

@@ -4,7 +4,9 @@ The wrapper fixes what a feature needs and ShortTimeFFT leaves open: the
 magnitude scaling (``scale_to="magnitude"``, doubled for the one-sided
 spectrum so that a sinusoid of amplitude A reads A), only the slices whose
 window lies wholly inside the signal (no edge effects, a fixed number of time
-points for a given signal length), and the frequency band kept.
+points for a given signal length), and the frequency band kept. The torch
+backend computes the same slices (strided windows and a real FFT, float64)
+on a torch device, a GPU when one is present.
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ import numpy as np
 from scipy import signal
 
 from gear_env.features.base import (
+    Backend,
     Feature,
     Scale,
     as_signals,
+    check_backend,
     check_band,
     check_fs,
     check_positive_int,
@@ -26,6 +30,7 @@ from gear_env.features.base import (
     check_window,
     crop,
     to_scale,
+    torch_device,
 )
 
 __all__ = ["STFT"]
@@ -48,6 +53,11 @@ class STFT:
     band_Hz : (float, float) or None
         Frequency range kept [Hz] (None: 0 to Nyquist).
     scale : "linear" or "dB"
+    backend : "numpy" or "torch"
+        numpy: ``scipy.signal.ShortTimeFFT``; torch: the same slices on ``device`` (the same map to float64
+        rounding).
+    device : str or None
+        Torch device (default: CUDA when available, else CPU).
 
     Output: ``(*batch, n_freq, n_time)`` float32, axes ``{"frequency_Hz", "time_s"}``
     (time of each window's centre).
@@ -59,6 +69,8 @@ class STFT:
     window: str = "hann"
     band_Hz: tuple[float, float] | None = None
     scale: Scale = "dB"
+    backend: Backend = "numpy"
+    device: str | None = None
 
     def __post_init__(self) -> None:
         check_fs("STFT", self.fs_Hz)
@@ -67,6 +79,7 @@ class STFT:
         check_window("STFT", self.window, self.window_length)
         check_band("STFT", "band_Hz", self.band_Hz, self.fs_Hz)
         check_scale("STFT", self.scale)
+        check_backend("STFT", self.backend, self.device)
 
     @cached_property
     def transform(self) -> signal.ShortTimeFFT:
@@ -85,10 +98,33 @@ class STFT:
         x = as_signals(x)
         p0, p1 = self.slices(x.shape[-1])
         sft = self.transform
-        mag = np.abs(sft.stft(x, p0=p0, p1=p1, axis=-1))
+        if self.backend == "torch":
+            mag = _torch_stft(x, sft, p0, p1, self.device)
+        else:
+            mag = np.abs(sft.stft(x, p0=p0, p1=p1, axis=-1))
         mag[..., 1:, :] *= 2.0  # one-sided: the negative frequencies' half (DC and Nyquist are not doubled)
         if self.window_length % 2 == 0:
             mag[..., -1, :] *= 0.5
         keep = crop(sft.f, self.band_Hz)
         return Feature(to_scale(mag[..., keep, :], self.scale),
                        {"frequency_Hz": sft.f[keep], "time_s": sft.t(x.shape[-1], p0=p0, p1=p1)})
+
+
+def _torch_stft(x: np.ndarray, sft: signal.ShortTimeFFT, p0: int, p1: int, device: str | None) -> np.ndarray:
+    """|sft.stft(x, p0=p0, p1=p1)| in torch float64 on ``device``: slice p's window starts at p hop - m_num_mid;
+    the phase, which ShortTimeFFT refers to the slice's centre, drops out of the magnitude."""
+    import torch
+
+    dev = torch_device(device)
+    first = p0 * sft.hop - sft.m_num_mid
+    span = (p1 - p0 - 1) * sft.hop + sft.m_num
+    flat = x.reshape(-1, x.shape[-1])[:, first: first + span]
+    win = torch.as_tensor(np.array(sft.win), dtype=torch.float64, device=dev)  # a copy: sft.win is read-only
+    # Chunks of signals bound the memory of the slices: (chunk, slices, m_num) float64, <= 256 MB.
+    chunk = max(1, 2**28 // ((p1 - p0) * sft.m_num * 8))
+    out = []
+    for start in range(0, flat.shape[0], chunk):
+        frames = torch.as_tensor(flat[start: start + chunk], dtype=torch.float64, device=dev).unfold(-1, sft.m_num,
+                                                                                                    sft.hop)
+        out.append(torch.fft.rfft(frames * win, n=sft.mfft, dim=-1).abs().transpose(-1, -2).cpu().numpy())
+    return np.concatenate(out).reshape(*x.shape[:-1], *out[0].shape[1:])

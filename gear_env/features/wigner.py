@@ -25,9 +25,7 @@ never N x N; batches are processed in chunks.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
-from typing import Literal, get_args
 
 import numba
 import numpy as np
@@ -35,9 +33,11 @@ from scipy import signal
 
 from gear_env.features.base import (
     MAX_BINS,
+    Backend,
     Feature,
     Scale,
     as_signals,
+    check_backend,
     check_band,
     check_fs,
     check_odd_length,
@@ -45,12 +45,11 @@ from gear_env.features.base import (
     check_scale,
     check_window,
     crop,
+    torch_device,
 )
 from gear_env.physics.kernels import entry_kernel
 
-__all__ = ["Backend", "WignerVille"]
-
-Backend = Literal["numpy", "torch"]
+__all__ = ["WignerVille"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,15 +120,7 @@ class WignerVille:
         check_window(name, self.window, 3)
         check_band(name, "band_Hz", self.band_Hz, self.fs_Hz)
         check_scale(name, self.scale)
-        if self.backend not in get_args(Backend):
-            raise ValueError(f"{name}.backend = {self.backend!r} must be one of {get_args(Backend)}")
-        if self.device is not None and not (isinstance(self.device, str)
-                                            and re.fullmatch(r"(cpu|cuda|mps|xpu)(:\d+)?", self.device)):
-            raise ValueError(f"{name}.device = {self.device!r} must be None or a torch device such as 'cpu', "
-                             "'cuda' or 'cuda:1'")
-        if self.device is not None and self.backend != "torch":
-            raise ValueError(f"{name}.device = {self.device!r} needs backend = 'torch' (backend = "
-                             f"{self.backend!r} runs on the CPU)")
+        check_backend(name, self.backend, self.device)
 
     @property
     def frequencies_Hz(self) -> np.ndarray:
@@ -230,7 +221,7 @@ def _torch_wvd(x: np.ndarray, points: np.ndarray, h: np.ndarray, g: np.ndarray, 
     """The same as ``_cpu_wvd``, in torch float64 on ``device``: (B, n_points, k)."""
     import torch
 
-    dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    dev = torch_device(device)
     lag, m = len(h) // 2, len(g) // 2
     n = x.shape[-1]
     width = (len(points) - 1) * hop + len(g)
