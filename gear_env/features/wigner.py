@@ -27,7 +27,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from scipy import signal
 
@@ -47,7 +46,7 @@ from gear_env.features.base import (
     crop,
     torch_device,
 )
-from gear_env.physics.kernels import entry_kernel
+from gear_env.physics.kernels import entry_kernel, over_pieces
 
 __all__ = ["WignerVille"]
 
@@ -184,36 +183,41 @@ def _cpu_wvd(x: np.ndarray, points: np.ndarray, h: np.ndarray, g: np.ndarray, k:
     for c in range(0, x.shape[0], _CHUNK_SIGNALS):
         zp = np.pad(signal.hilbert(x[c: c + _CHUNK_SIGNALS], axis=-1), ((0, 0), (pad, pad)))
         half = np.zeros((zp.shape[0], len(points), k // 2 + 1), dtype=complex)
-        _lag_products(np.ascontiguousarray(zp.real), np.ascontiguousarray(zp.imag), points + pad - m, h[lag:], g,
-                      half)
+        zr, zi, starts = np.ascontiguousarray(zp.real), np.ascontiguousarray(zp.imag), points + pad - m
+        over_pieces(_lag_products, zp.shape[0], len(points),
+                    lambda b, first, stop, zr=zr, zi=zi, starts=starts, half=half: (
+                        zr[b], zi[b], starts, h[lag:], g, half[b], first, stop))
         # The sum over tau = -L..L of a Hermitian sequence is real: one half-spectrum FFT.
         out[c: c + zp.shape[0]] = np.fft.hfft(half, n=k, axis=-1)
     return out
 
 
-@entry_kernel(parallel=True, fastmath={"contract"})
-def _lag_products(zr, zi, starts, h, g, out):
-    """out[b, i, tau] = h[tau] sum_u g[u] z[j + tau] z*[j - tau], j = starts[i] + u, for tau = 0 .. len(h) - 1.
+@entry_kernel(fastmath={"contract"}, nogil=True)
+def _lag_products(zr, zi, starts, h, g, out, first, stop):
+    """out[i, tau] = h[tau] sum_u g[u] z[j + tau] z*[j - tau], j = starts[i] + u, for tau = 0 .. len(h) - 1 and
+    the points first <= i < stop of one signal.
 
-    z = zr + j zi, zero-padded so that every index is inside. Parallel over
-    (signal, point); the inner loop runs over the lags, independent sums the
-    compiler vectorizes, and each sum adds its terms in the same order always.
+    z = zr + j zi, zero-padded so that every index is inside. A batch runs
+    its (signal, points) pieces on the kernel threads (``over_pieces``); the
+    inner loop runs over the lags, independent sums the compiler vectorizes,
+    and each sum adds its terms in the same order always.
     """
-    n_points, lags = starts.size, h.size
-    for q in numba.prange(zr.shape[0] * n_points):
-        b, i = q // n_points, q % n_points
-        acc_r = np.zeros(lags)
-        acc_i = np.zeros(lags)
+    lags = h.size
+    acc_r = np.empty(lags)
+    acc_i = np.empty(lags)
+    for i in range(first, stop):
+        acc_r[:] = 0.0
+        acc_i[:] = 0.0
         for u in range(g.size):
             j = starts[i] + u
             w = g[u]
             for tau in range(lags):
-                ar, ai = zr[b, j + tau], zi[b, j + tau]
-                cr, ci = zr[b, j - tau], zi[b, j - tau]
+                ar, ai = zr[j + tau], zi[j + tau]
+                cr, ci = zr[j - tau], zi[j - tau]
                 acc_r[tau] += w * (ar * cr + ai * ci)
                 acc_i[tau] += w * (ai * cr - ar * ci)
         for tau in range(lags):
-            out[b, i, tau] = complex(acc_r[tau] * h[tau], acc_i[tau] * h[tau])
+            out[i, tau] = complex(acc_r[tau] * h[tau], acc_i[tau] * h[tau])
 
 
 def _torch_wvd(x: np.ndarray, points: np.ndarray, h: np.ndarray, g: np.ndarray, k: int, hop: int,

@@ -19,11 +19,10 @@ from __future__ import annotations
 
 import functools
 
-import numba
 import numpy as np
 import scipy.signal
 
-from gear_env.physics.kernels import entry_kernel
+from gear_env.physics.kernels import entry_kernel, over_pieces
 
 __all__ = ["Decimator", "FINAL_FACTOR", "PASSBAND_FRACTION"]
 
@@ -51,39 +50,44 @@ def _final_filter(fs_Hz: float, factor: int) -> np.ndarray:
     return h
 
 
-@entry_kernel(parallel=True, fastmath={"contract"})
-def _fir_decimate(x, h, lead, factor, out):
-    """out[r, k] = sum_j h[j] x[r, lead + k factor + j] (h is symmetric: the convolution), in parallel.
+def _fir_decimate(x: np.ndarray, h: np.ndarray, lead: int, factor: int, out: np.ndarray) -> None:
+    """out[r, k] = sum_j h[j] x[r, lead + k factor + j] (h is symmetric: the convolution), on the kernel
+    threads (``_fir_piece``)."""
+    over_pieces(_fir_piece, x.shape[0], out.shape[1],
+                lambda r, start, stop: (x[r], h, lead, factor, out[r], start, stop))
+
+
+@entry_kernel(fastmath={"contract"}, nogil=True)
+def _fir_piece(x, h, lead, factor, out, start, stop):
+    """out[k] = sum_j h[j] x[lead + k factor + j] for start <= k < stop.
 
     Each output sums its taps in ascending order, alone or in a group, so
-    neither the grouping nor the split of the input into pushes changes a
-    bit. Groups of 8 outputs share each tap load (8 independent sums).
+    neither the grouping, the pieces nor the split of the input into pushes
+    changes a bit. Groups of 8 outputs share each tap load (8 independent
+    sums).
     """
-    n = out.shape[1]
-    groups = (n + 7) // 8
-    for q in numba.prange(x.shape[0] * groups):
-        r, k0 = q // groups, (q % groups) * 8
-        if k0 + 8 > n:
-            for k in range(k0, n):
+    for k0 in range(start, stop, 8):
+        if k0 + 8 > stop:
+            for k in range(k0, stop):
                 acc = 0.0
                 for j in range(h.size):
-                    acc += h[j] * x[r, lead + k * factor + j]
-                out[r, k] = acc
+                    acc += h[j] * x[lead + k * factor + j]
+                out[k] = acc
             continue
         b = lead + k0 * factor
         a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
         for j in range(h.size):
             hj = h[j]
-            a0 += hj * x[r, b + j]
-            a1 += hj * x[r, b + factor + j]
-            a2 += hj * x[r, b + 2 * factor + j]
-            a3 += hj * x[r, b + 3 * factor + j]
-            a4 += hj * x[r, b + 4 * factor + j]
-            a5 += hj * x[r, b + 5 * factor + j]
-            a6 += hj * x[r, b + 6 * factor + j]
-            a7 += hj * x[r, b + 7 * factor + j]
-        out[r, k0], out[r, k0 + 1], out[r, k0 + 2], out[r, k0 + 3] = a0, a1, a2, a3
-        out[r, k0 + 4], out[r, k0 + 5], out[r, k0 + 6], out[r, k0 + 7] = a4, a5, a6, a7
+            a0 += hj * x[b + j]
+            a1 += hj * x[b + factor + j]
+            a2 += hj * x[b + 2 * factor + j]
+            a3 += hj * x[b + 3 * factor + j]
+            a4 += hj * x[b + 4 * factor + j]
+            a5 += hj * x[b + 5 * factor + j]
+            a6 += hj * x[b + 6 * factor + j]
+            a7 += hj * x[b + 7 * factor + j]
+        out[k0], out[k0 + 1], out[k0 + 2], out[k0 + 3] = a0, a1, a2, a3
+        out[k0 + 4], out[k0 + 5], out[k0 + 6], out[k0 + 7] = a4, a5, a6, a7
 
 
 class _StreamFIR:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gear_env.physics.kernels import entry_kernel
+from gear_env.physics.kernels import entry_kernel, over_scenarios
 from gear_env.physics.mesh import mesh_integral, mesh_segment
 
 __all__ = ["drive_batch", "drive_block", "drive_phases", "edge_batch", "start_state"]
@@ -106,7 +106,7 @@ def drive_batch(speed, torque, factor, half_dt_rate, phase0, start, count, break
                     values[b], nseg[b], period[b], first_output, state[b], kg[b], tm[b], node_phase[b], out_phase[b])
 
 
-@numba.njit(fastmath={"contract"})
+@entry_kernel(fastmath={"contract"}, nogil=True)
 def _edge_block(speed, torque, factor, half_dt_rate, phase0, start, count, first_output, state, phase, tm,
                 out_phase):
     p_prev, p_cur = state[0], state[1]
@@ -131,9 +131,9 @@ def _edge_block(speed, torque, factor, half_dt_rate, phase0, start, count, first
     state[0], state[1] = p_prev, p_cur
 
 
-@entry_kernel(parallel=True)
 def edge_batch(speed, torque, factor, half_dt_rate, phase0, start, count, first_output, state, phase, tm, out_phase):
-    """Phase and torque at the cell edges start - 1/2 .. start + count - 1/2 (B scenarios, in parallel).
+    """Phase and torque at the cell edges start - 1/2 .. start + count - 1/2 (B scenarios, on the kernel
+    threads).
 
     The phase at an edge is the mean of its two neighbours', the torque exactly
     its linear value. ``state`` (B, 2) carries the relative phase at indices
@@ -142,9 +142,9 @@ def edge_batch(speed, torque, factor, half_dt_rate, phase0, start, count, first_
     phase at the output samples (indices first_output + j factor) in the block
     goes to ``out_phase[:, j]``. phase, tm: (B, count + 1), written.
     """
-    for b in numba.prange(speed.shape[0]):
-        _edge_block(speed[b], torque[b], factor, half_dt_rate[b], phase0[b], start, count, first_output, state[b],
-                    phase[b], tm[b], out_phase[b])
+    over_scenarios(_edge_block, speed.shape[0], lambda b: (
+        speed[b], torque[b], factor, half_dt_rate[b], phase0[b], start, count, first_output, state[b], phase[b],
+        tm[b], out_phase[b]))
 
 
 def start_state(speed: np.ndarray, factor: int, half_dt_rate: float, phase0: float, breaks, cum, values, nseg,

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from gear_env.physics.kernels import entry_kernel
+from gear_env.physics.kernels import entry_kernel, over_pieces
 from gear_env.physics.params import Gearbox, check_range
 from gear_env.serialize import Serializable
 
@@ -127,8 +127,11 @@ class ManufacturingErrors(Serializable):
         """Peak-to-peak of the pitch and profile parts of e over a revolution of both wheels [m]: the part
         the teeth take up by deflecting (a run-out, at shaft frequency, is followed by the rotation instead)."""
         shape = dataclasses.replace(self, pinion_runout_m=0.0, wheel_runout_m=0.0)
-        cycles = math.lcm(gearbox.pinion_teeth, gearbox.wheel_teeth)
-        e = shape(np.arange(cycles * TABLE_POINTS) / TABLE_POINTS, gearbox)
+        pinion, wheel = shape.tables(gearbox)
+        # e at the tables' points, j / TABLE_POINTS cycles, is the sum of the two tables' entries there (the
+        # solvers' interpolation between points adds nothing at them), over a revolution of both wheels.
+        j = np.arange(math.lcm(gearbox.pinion_teeth, gearbox.wheel_teeth) * TABLE_POINTS)
+        e = pinion[j % (pinion.size - 1)] + wheel[j % (wheel.size - 1)]
         return float(e.max() - e.min())
 
     def tables(self, gearbox: Gearbox) -> tuple[np.ndarray, np.ndarray]:
@@ -189,16 +192,14 @@ def error_at(tables, periods, phase):
             + _lookup(tables[1], int(periods[1] * TABLE_POINTS), i, frac))
 
 
-_CHUNK = 4096
+def transmission_error(phase: np.ndarray, tables: np.ndarray, periods: np.ndarray, out: np.ndarray) -> None:
+    """e [m] at the mesh phases ``phase`` (B, N) into ``out`` (B, N), from ``error_tables``; on the kernel
+    threads, even for one scenario."""
+    over_pieces(_error_piece, phase.shape[0], phase.shape[1],
+                lambda b, start, stop: (phase[b], tables[b], periods[b], out[b], start, stop))
 
 
-@entry_kernel(parallel=True)
-def transmission_error(phase, tables, periods, out):
-    """e [m] at the mesh phases ``phase`` (B, N) into ``out`` (B, N), from ``error_tables``."""
-    n = phase.shape[1]
-    chunks = (n + _CHUNK - 1) // _CHUNK
-    for job in numba.prange(phase.shape[0] * chunks):  # parallel over chunks, even for one scenario
-        b = job // chunks
-        start = (job % chunks) * _CHUNK
-        for i in range(start, min(start + _CHUNK, n)):
-            out[b, i] = error_at(tables[b], periods[b], phase[b, i])
+@entry_kernel(nogil=True)
+def _error_piece(phase, tables, periods, out, start, stop):
+    for i in range(start, stop):
+        out[i] = error_at(tables, periods, phase[i])

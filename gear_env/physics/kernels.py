@@ -24,7 +24,11 @@ that releases the GIL, on a pool of ``numba.get_num_threads()`` Python threads
 wrapper cost 2.6-5.7 s of the first compile for each of its two kernels (the
 contact law's and the linear mesh's), and the bits are the same (each
 scenario runs serially on one thread either way). Its steady search, Python
-around the kernels, runs on the same pool.
+around the kernels, runs on the same pool, and so do the kernels a first
+simulation and observation compile besides (the drive's edges, the motor's
+slip, the transmission error, the anti-alias filter, the SWVD's lag
+products: ``over_pieces``), whose parallel wrappers had cost 0.2-1.0 s of
+compiling each.
 
 The cache lives under ``kernel_dir() / <hash of the package's source>``:
 numba keys a cached kernel on its own file's time stamp only, so an edit to a
@@ -52,8 +56,8 @@ from types import ModuleType
 import numba
 from numba.core import config, event
 
-__all__ = ["compile_before_workers", "entry_kernel", "generated_module", "kernel_dir", "over_scenarios",
-           "quiet_worker"]
+__all__ = ["compile_before_workers", "entry_kernel", "generated_module", "kernel_dir", "over_pieces",
+           "over_scenarios", "quiet_worker"]
 
 
 def kernel_dir() -> Path:
@@ -189,6 +193,15 @@ def over_scenarios(work: Callable, count: int, arguments: Callable[[int], tuple]
         for f in futures:
             f.cancel()
         raise
+
+
+def over_pieces(work: Callable, rows: int, length: int, arguments: Callable[[int, int, int], tuple]) -> None:
+    """``work(*arguments(row, start, stop))`` over pieces that cover rows x range(length) (``over_scenarios``):
+    one piece per row, or where there are fewer rows than threads each row in as many pieces as threads. For
+    kernels whose every element is computed alone, so that no cut changes a bit."""
+    cuts = 1 if rows >= numba.get_num_threads() else numba.get_num_threads()
+    pieces = [(r, length * i // cuts, length * (i + 1) // cuts) for r in range(rows) for i in range(cuts)]
+    over_scenarios(work, len(pieces), lambda j: arguments(*pieces[j]))
 
 
 _POOL_NAME = "gear_env-kernel"

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 from typing import Literal, get_args
 
-import numba
 import numpy as np
 
-from gear_env.physics.kernels import entry_kernel
+from gear_env.physics.kernels import entry_kernel, over_scenarios
 from gear_env.physics.params import Gearbox, Motor
 
 __all__ = [
@@ -98,16 +97,15 @@ def running_speed(motor: Motor, torque_Nm: np.ndarray | float) -> np.ndarray:
     return (motor.synchronous_speed_rpm * (1.0 - slip)).reshape(torque.shape)
 
 
-@entry_kernel(parallel=True)
 def _stable_slip(torque: np.ndarray, tb: float, sb: float, a: float, b: float) -> np.ndarray:
-    # Rows (time along the last axis) in parallel, each exactly as if alone.
+    """The slip at each torque of the rows (time along the last axis), each row exactly as if alone, the rows
+    on the kernel threads."""
     out = np.empty(torque.shape)
-    for r in numba.prange(torque.shape[0]):
-        _stable_slip_row(torque[r], tb, sb, a, b, out[r])
+    over_scenarios(_stable_slip_row, torque.shape[0], lambda r: (torque[r], tb, sb, a, b, out[r]))
     return out
 
 
-@numba.njit(fastmath=False)  # compiled into the cached _stable_slip, never cached alone (see physics.kernels)
+@entry_kernel(nogil=True)
 def _stable_slip_row(torque, tb, sb, a, b, out):
     # Root of g(s) = (sb - s)^2 (a - b s^3) - s (Tb/T - 1) on [0, sb]: g is
     # strictly decreasing there (Motor checks a > b sb^3), g(0) > 0 >= g(sb).
