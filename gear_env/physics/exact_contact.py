@@ -43,7 +43,7 @@ import numpy as np
 
 from gear_env.physics.contact import gap_table
 from gear_env.physics.dynamics import ModalForm
-from gear_env.physics.exact import _levels, _phi012, _regular_factors
+from gear_env.physics.exact import _levels, _phi012, _regular_table
 from gear_env.physics.kernels import entry_kernel, over_scenarios
 from gear_env.physics.mesh import MeshStiffness, ToothModifier, mesh_segment, pair_profiles
 from gear_env.physics.params import Gearbox
@@ -300,10 +300,17 @@ def _phi3(x, ex):
     return (ex - 1.0 - x - 0.5 * x * x) / (x * x * x)
 
 
+def _regular(lam: np.ndarray, forcing: np.ndarray, te_forcing: np.ndarray, h: float, out: np.ndarray) -> None:
+    """``exact``'s regular factors (rows 0-9, by its kernel: compiled once for both solvers) and
+    h phi3(l h) u (rows 10, 11) for the gaps' curvature."""
+    linear = np.empty(out.shape[:2] + (10, out.shape[3]))
+    _regular_table(lam, forcing, te_forcing, h, linear)
+    out[:, :, :10] = linear
+    _curvature_rows(lam, te_forcing, h, out)
+
+
 @entry_kernel()
-def _regular(lam, forcing, te_forcing, h, out):
-    """``exact``'s regular factors and h phi3(l h) u (rows 10, 11) for the gaps' curvature."""
-    _regular_factors(lam, forcing, te_forcing, h, out[:, :, :10])
+def _curvature_rows(lam, te_forcing, h, out):
     for b in range(lam.shape[0]):
         for j in range(lam.shape[1]):
             for k in range(lam.shape[2]):
