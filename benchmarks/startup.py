@@ -6,8 +6,11 @@ realistic default) and the first ``reset`` of ``GearDiagnosis-v0`` (SWVD),
 each timed inside the child after the import, with numba's disk cache empty
 (every kernel compiled) and filled (every cached kernel loaded), and the CPU
 seconds (user + system) of each whole process with the cache empty: what the
-first-ever compile costs. The cache is a temporary ``NUMBA_CACHE_DIR``, so the
-user's cache is neither used nor touched.
+first-ever compile costs. Then, from one more first env reset with the cache
+empty, the CPU seconds numba's compile events give each of the kernels that
+cost most (inclusive: a kernel's callees compiled into it count in it too).
+The cache is a temporary ``NUMBA_CACHE_DIR``, so the user's cache is neither
+used nor touched.
 
 Run:  python benchmarks/startup.py [--repeats N] [--json PATH]
 """
@@ -43,6 +46,24 @@ env = gym.make("gear_env:GearDiagnosis-v0", observation="swvd")
 t = time.perf_counter()
 env.reset(seed=0)
 print(time.perf_counter() - t)
+"""
+
+
+COMPILE_BREAKDOWN = """
+import json, time
+from numba.core import event
+seconds, stack = {}, []
+class Clock(event.Listener):
+    def on_start(self, ev):
+        stack.append((ev.data["dispatcher"].py_func.__qualname__, time.process_time()))
+    def on_end(self, ev):
+        name, t = stack.pop()
+        seconds[name] = seconds.get(name, 0.0) + time.process_time() - t
+event.register("numba:compile", Clock())
+import gymnasium as gym
+import gear_env
+gym.make("gear_env:GearDiagnosis-v0", observation="swvd").reset(seed=0)
+print(json.dumps(seconds))
 """
 
 
@@ -86,14 +107,22 @@ def main() -> None:
             results[f"{name}, cache empty [s]"] = cold
             results[f"{name}, cache empty: CPU of the whole process [s]"] = cold_cpu
             results[f"{name}, cache filled [s]"] = warm
+        with tempfile.TemporaryDirectory() as empty:
+            out = subprocess.run([sys.executable, "-c", COMPILE_BREAKDOWN], check=True, capture_output=True,
+                                 text=True, env=os.environ | {"NUMBA_CACHE_DIR": empty})
+        kernels = sorted(json.loads(out.stdout.splitlines()[-1]).items(), key=lambda kv: -kv[1])
     print(f"CPU: {cpu_name()}, {os.cpu_count()} cores; "
           f"median of {args.repeats} fresh processes")
     print("| Measurement | Median [s] | Runs [s] |\n|---|---|---|")
     for name, runs in results.items():
         print(f"| {name.removesuffix(' [s]')} | {statistics.median(runs):.2f} | "
               + ", ".join(f"{r:.2f}" for r in runs) + " |")
+    print("\nCompiling at a first env reset, cache empty (numba's compile events, CPU, inclusive):\n")
+    print("| Kernel | CPU [s] |\n|---|---|")
+    for name, seconds in kernels[:10]:
+        print(f"| {name} | {seconds:.2f} |")
     if args.json:
-        args.json.write_text(json.dumps(results, indent=2))
+        args.json.write_text(json.dumps(results | {"compile CPU by kernel [s]": dict(kernels)}, indent=2))
 
 
 if __name__ == "__main__":
