@@ -4,6 +4,7 @@ seconds (no traceback, no hang, nothing accepted silently); the dataset store se
 import contextlib
 import gzip
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -338,7 +339,9 @@ def test_builds_past_their_budgets_are_refused_before_anything_is_written(tmp_pa
     out = tmp_path / "out"
     assert main(["dataset", "build", str(huge), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "quick: 1e+12 windows would take about 2.5e+07 CPU-hours, past the budget of 1000" in err
+    # The figure holds the features as timed on this machine: only its form is fixed.
+    assert re.search(r"quick: 1e\+12 windows would take about [0-9.]+e\+0[6-9] CPU-hours, past the budget of 1000",
+                     err), err
     assert main(["dataset", "build", str(QUICK), "--out", str(out), "--max-cpu-hours", "1e-4"]) == 2
     assert "past the budget of 0.0001" in capsys.readouterr().err
     assert main(["dataset", "build", str(QUICK), "--out", str(out), "--max-cpu-hours", "0"]) == 2

@@ -18,9 +18,9 @@ K |z(n)|^2 (the time marginal).
 Computation: the kernel z(m+tau) z*(m-tau) is formed for tau >= 0 only (the
 negative lags are its conjugate, so W is real and one Hermitian FFT of length
 K per time point gives it), smoothed over time and evaluated only at the
-output time points: by a compiled loop, parallel over signals and points
-(numpy backend), or by strided windows (torch). Memory is O(N L) per signal,
-never N x N; batches are processed in chunks.
+output time points: by a compiled loop run on the kernel threads by pieces
+of (signal, points) (numpy backend), or by strided windows (torch). Memory
+is O(N L) per signal, never N x N; batches are processed in chunks.
 """
 
 from __future__ import annotations
