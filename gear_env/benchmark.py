@@ -128,7 +128,7 @@ def run_benchmark(out: str | Path, preset: str = "quick", *, recipe: str | Path 
     n_features = len(features) if features is not None else len(parsed.features)
     learn_s = _learning_estimate_s(cfg, n_features, parsed.splits["train"].size)
     build_min = 60 * estimate_build(parsed)["cpu_hours"] / (workers or os.cpu_count() or 1)
-    log(f"estimate: dataset about {build_min:.2g} min (plus 20-30 s of CPU compiling the kernels on a first "
+    log(f"estimate: dataset about {build_min:.2g} min (plus 15-25 s of CPU compiling the kernels on a first "
         f"run), classifiers and agents about {learn_s / 60:.2g} min (the costs measured on 2 cores of an AMD EPYC; "
         "CPUs differ 3-5x)")
     t0 = time.perf_counter()

@@ -129,7 +129,7 @@ def generated_module(name: str, source: str) -> tuple[ModuleType, bool]:
     return module, True
 
 
-NOTICE = ("gear-env: compiling the numerical kernels (20-30 s of CPU, once per version of the package: later "
+NOTICE = ("gear-env: compiling the numerical kernels (15-25 s of CPU, once per version of the package: later "
           "processes load them from numba's disk cache)")
 
 
