@@ -26,7 +26,7 @@ from gear_env.physics.coupled import CoupledForm, coupled_batch, motor_array
 from gear_env.physics.decimate import Decimator
 from gear_env.physics.drive import drive_batch, drive_phases, edge_batch, start_state
 from gear_env.physics.dynamics import ModalForm
-from gear_env.physics.errors import error_at, error_tables, transmission_error
+from gear_env.physics.errors import error_at_entry, error_tables, transmission_error
 from gear_env.physics.exact import ExactSystems
 from gear_env.physics.exact_contact import ContactSystems
 from gear_env.physics.kernels import over_scenarios
@@ -170,7 +170,7 @@ class _Drive:
 
     def error_at(self, b: int, phase: float) -> float:
         """Transmission error e [m] of scenario b at one absolute phase."""
-        return float(error_at(self.errors[0][b], self.errors[1][b], phase))
+        return float(error_at_entry(self.errors[0][b], self.errors[1][b], phase))
 
     def relative_phase(self, b: int, count: int) -> np.ndarray:
         """Phase of scenario b at indices 0 .. count - 1, starting from 0."""

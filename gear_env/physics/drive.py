@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from gear_env.physics.kernels import entry_kernel, over_scenarios
-from gear_env.physics.mesh import mesh_integral, mesh_segment
+from gear_env.physics.mesh import mesh_integral, mesh_segment, mesh_segment_entry
 
 __all__ = ["drive_batch", "drive_block", "drive_phases", "edge_batch", "start_state"]
 
@@ -34,7 +34,7 @@ def _next(k, r, factor):
     return k, r
 
 
-@numba.njit(fastmath={"contract"})
+@entry_kernel(fastmath={"contract"})  # called from Python only: cached (see physics.kernels)
 def drive_phases(speed, factor, half_dt_rate, start, count, phase_start, out):
     """Phases at indices start .. start + count - 1 into ``out``, phase_start at ``start``."""
     k, r = start // factor, start % factor
@@ -153,5 +153,5 @@ def start_state(speed: np.ndarray, factor: int, half_dt_rate: float, phase0: flo
     p = np.empty(2)
     drive_phases(speed, factor, half_dt_rate, 0, 2, 0.0, p)
     h = 0.5 * (p[0] + p[1]) + phase0
-    turns, rest, k = mesh_segment(h, breaks, nseg, period)
+    turns, rest, k = mesh_segment_entry(h, breaks, nseg, period)
     return np.array([p[0], p[1], turns, k, mesh_integral(h, breaks, cum, values, nseg, period)])

@@ -42,7 +42,8 @@ from gear_env.physics.kernels import entry_kernel, over_pieces
 from gear_env.physics.params import Gearbox, check_range
 from gear_env.serialize import Serializable
 
-__all__ = ["MAX_ERROR_M", "TABLE_POINTS", "ManufacturingErrors", "error_at", "error_tables", "transmission_error"]
+__all__ = ["MAX_ERROR_M", "TABLE_POINTS", "ManufacturingErrors", "error_at", "error_at_entry", "error_tables",
+           "transmission_error"]
 
 MAX_ERROR_M = 1e-4
 """Largest amplitude of any one error [m]: 100 um, the scale of a gear's backlash. A larger error
@@ -190,6 +191,12 @@ def error_at(tables, periods, phase):
     i = int(i)
     return (_lookup(tables[0], int(periods[0] * TABLE_POINTS), i, frac)
             + _lookup(tables[1], int(periods[1] * TABLE_POINTS), i, frac))
+
+
+@entry_kernel(fastmath={"contract"})
+def error_at_entry(tables, periods, phase):
+    """``error_at`` for callers in Python: an entry kernel, so it is cached (see physics.kernels)."""
+    return error_at(tables, periods, phase)
 
 
 def transmission_error(phase: np.ndarray, tables: np.ndarray, periods: np.ndarray, out: np.ndarray) -> None:

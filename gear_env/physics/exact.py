@@ -40,7 +40,7 @@ import numpy as np
 
 from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.kernels import entry_kernel, generated_module, over_scenarios
-from gear_env.physics.mesh import MeshStiffness, mesh_arrays, mesh_segment
+from gear_env.physics.mesh import MeshStiffness, mesh_arrays, mesh_segment_entry
 from gear_env.physics.params import Gearbox
 
 __all__ = ["ExactSystems", "exact_velocities", "rotation_free_basis"]
@@ -189,7 +189,7 @@ class ExactSystems:
         z = np.zeros((2, *self.lam.shape[::2]))
         cursor = np.empty((len(self._levels), 2))
         for b, lv in enumerate(self._levels):
-            turns, _, seg = mesh_segment(float(phase0[b]), breaks[b], int(nseg[b]), float(period[b]))
+            turns, _, seg = mesh_segment_entry(float(phase0[b]), breaks[b], int(nseg[b]), float(period[b]))
             cursor[b] = turns, seg
             basis, _, _, inv, _, _, _ = lv[self.seg_level[b, seg]]
             zb = inv @ np.concatenate([basis.T @ eta0[b], np.zeros(basis.shape[1])])

@@ -45,7 +45,7 @@ from gear_env.physics.contact import gap_table
 from gear_env.physics.dynamics import ModalForm
 from gear_env.physics.exact import _levels, _phi012, _regular_table
 from gear_env.physics.kernels import entry_kernel, over_scenarios
-from gear_env.physics.mesh import MeshStiffness, ToothModifier, mesh_segment, pair_profiles
+from gear_env.physics.mesh import MeshStiffness, ToothModifier, mesh_segment_entry, pair_profiles
 from gear_env.physics.params import Gearbox
 
 __all__ = ["BISECTIONS", "MAX_EVENTS_PER_STEP", "ContactSystems", "contact_segments"]
@@ -178,10 +178,11 @@ class ContactSystems:
         z = np.zeros((2, *self.lam.shape[::2]))
         cursor = np.empty((len(self._bases), 3))
         for b, (basis, u) in enumerate(self._bases):
-            turns, rest, seg = mesh_segment(float(phase0[b]), self.breaks[b], int(self.nseg[b]), float(self.period[b]))
+            turns, rest, seg = mesh_segment_entry(float(phase0[b]), self.breaks[b], int(self.nseg[b]),
+                                                  float(self.period[b]))
             y, y_dot = basis.T @ eta[b], basis.T @ eta_dot[b]
-            mode = _desired(float(u @ y - error0[b]), float(u @ y_dot), rest, seg, self.segments[b], self.gaps[b],
-                            self.mesh_damping[b])[0]
+            mode = _desired_entry(float(u @ y - error0[b]), float(u @ y_dot), rest, seg, self.segments[b],
+                                  self.gaps[b], self.mesh_damping[b])[0]
             zb = self.inv[b, self.level_of[b, seg, mode]] @ np.concatenate([y, y_dot])
             z[0, b], z[1, b] = zb.real, zb.imag
             cursor[b] = turns, seg, mode
@@ -265,6 +266,12 @@ def _desired(x, v, rest, seg, segments, gaps, cm):
     """``_law`` at phase ``rest`` within the period on segment ``seg``."""
     return _law(x, v, segments[0, seg], segments[1, seg], _gap(gaps, 0, segments[2, seg] - rest), segments[3, seg],
                 _gap(gaps, 1, rest - segments[4, seg]), segments[5, seg], cm)
+
+
+@entry_kernel(fastmath={"contract"})
+def _desired_entry(x, v, rest, seg, segments, gaps, cm):
+    """``_desired`` for callers in Python: an entry kernel, so it is cached (see physics.kernels)."""
+    return _desired(x, v, rest, seg, segments, gaps, cm)
 
 
 @numba.njit(fastmath={"contract"}, inline="always")

@@ -36,6 +36,7 @@ __all__ = [
     "mesh_arrays",
     "mesh_integral",
     "mesh_segment",
+    "mesh_segment_entry",
     "pair_profile",
     "pair_profiles",
 ]
@@ -221,6 +222,12 @@ def mesh_segment(phase, breaks, count, period):
     rest = phase - turns * period
     k = np.searchsorted(breaks[: count + 1], rest, side="right") - 1
     return turns, rest, min(max(k, 0), count - 1)
+
+
+@entry_kernel(fastmath={"contract"})
+def mesh_segment_entry(phase, breaks, count, period):
+    """``mesh_segment`` for callers in Python: an entry kernel, so it is cached (see physics.kernels)."""
+    return mesh_segment(phase, breaks, count, period)
 
 
 @numba.njit(fastmath={"contract"})
