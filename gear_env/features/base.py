@@ -178,8 +178,6 @@ def to_scale(amplitude: np.ndarray, scale: str) -> np.ndarray:
     return np.asarray(amplitude, dtype=np.float32)
 
 
-
-
 def check_backend(owner: str, backend: str, device: str | None) -> None:
     """Raise ``ValueError`` unless ``backend`` is a ``Backend`` and ``device`` None or a torch device for it."""
     if backend not in get_args(Backend):
@@ -192,8 +190,9 @@ def check_backend(owner: str, backend: str, device: str | None) -> None:
                          "CPU)")
 
 
-def torch_device(device: str | None):
-    """The ``torch.device`` a torch backend runs on: ``device``, or CUDA when present, else the CPU."""
+def torch_device(device: str | None = None):
+    """The ``torch.device`` torch work runs on (the maps' backends, training): ``device``, or CUDA when present,
+    else the CPU."""
     import torch
 
     return torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))

@@ -9,12 +9,14 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from gear_env.features.base import torch_device
+
 __all__ = ["FeatureClassifier", "device"]
 
 
 def device() -> torch.device:
-    """CUDA when present, else the CPU."""
-    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    """CUDA when present, else the CPU (``features.base.torch_device``, as the maps' torch backends)."""
+    return torch_device()
 
 
 class FeatureClassifier(nn.Module):
