@@ -144,6 +144,41 @@ def test_native_vector_env_equals_sync_vector_env():
         np.testing.assert_array_equal(ra[4]["true_class"], rb[4]["true_class"])
 
 
+def test_plain_resets_simulate_ahead_and_give_the_episodes_of_one_draw_per_reset(monkeypatch):
+    """A reset without seed or options simulates LOOKAHEAD episodes in one batch; the episodes are those of
+    one at a time, also when something draws from ``np_random`` between resets, a reset takes options, or a
+    seed restarts the generator (the look-ahead is dropped each time)."""
+    from gear_env.envs import diagnosis
+
+    batches = []
+    inner = diagnosis.simulate_batch
+    monkeypatch.setattr(diagnosis, "simulate_batch", lambda s: batches.append(len(s)) or inner(s))
+
+    def trace(lookahead):
+        monkeypatch.setattr(diagnosis, "LOOKAHEAD", lookahead)
+        batches.clear()
+        env = make("GearDiagnosis-v0", observation="spectrum")
+        out = [env.reset(seed=3)]
+        for k in range(9):
+            env.step(0)
+            if k == 5:
+                env.unwrapped.np_random.random()  # a draw the episodes ahead did not expect
+            out.append(env.reset(options={"sampler": {"fault_probability": 1.0}}) if k == 2 else
+                       env.reset(seed=4) if k == 7 else env.reset())
+        return out, list(batches)
+
+    assert diagnosis.LOOKAHEAD == 4
+    ahead, ahead_batches = trace(4)
+    alone, alone_batches = trace(1)
+    assert alone_batches == [1] * 10
+    # the seed; 4 ahead, of which the next reset takes one; options; 4 ahead, one taken; the draw drops the rest:
+    # 4 ahead, one taken; the seed; 4 ahead
+    assert ahead_batches == [1, 4, 1, 4, 4, 1, 4]
+    for (obs_a, info_a), (obs_b, info_b) in zip(ahead, alone, strict=True):
+        np.testing.assert_array_equal(obs_a, obs_b)
+        assert info_a == info_b
+
+
 @pytest.fixture(scope="module")
 def quick_dataset(tmp_path_factory):
     out = tmp_path_factory.mktemp("envdata") / "quick"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 from typing import Any
 
 import gymnasium as gym
@@ -28,12 +29,28 @@ from gear_env.simulation import simulate_batch
 __all__ = ["GearDiagnosisEnv", "GearDiagnosisVectorEnv"]
 
 
+LOOKAHEAD = 4
+"""Episodes a plain ``reset()`` (no seed, no options) of the single env simulates as one batch, so that its
+kernels run on every thread rather than one; the next plain resets take the others. 4 gave 1.35-1.54x the
+episodes/s of one at a time on 2 cores (docs/performance.md); the native vector env gains 1.1-1.2x more from 4
+to 8 per batch, which would leave twice the simulations unused where a run reseeds or stops."""
+
+
 def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | None) -> list[dict[str, Any]]:
     """Draw one episode per generator: simulated in one batch, or replayed from the dataset."""
     if diag.replay is not None:
         return [diag.replay.episode(diag.replay_pick(options, rng), base_info) for rng in rngs]
+    return _simulated(diag, *_drawn(diag, rngs, options))
+
+
+def _drawn(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | None) -> tuple[list, list]:
+    """One scenario per generator, then its machine's history (if any) from the same generator."""
     scenarios = diag.scenarios(options, rngs, diag.window_s)
-    history = diag.histories(scenarios, rngs) if diag.baseline else []
+    return scenarios, diag.histories(scenarios, rngs) if diag.baseline else []
+
+
+def _simulated(diag: Diagnosis, scenarios: list, history: list) -> list[dict[str, Any]]:
+    """The episodes of drawn scenarios and their histories, simulated in one batch."""
     responses = simulate_batch(scenarios + history)  # one batch: the windows and their machines' histories
     windows = np.stack([r.acceleration[:, : diag.n] for r in responses])
     tachos = [window_tacho(r.tacho_times_s, 0.0, diag.n, diag.sampler.sample_rate_Hz) for r in responses]
@@ -43,6 +60,15 @@ def _episodes(diag: Diagnosis, rngs: list[np.random.Generator], options: dict | 
         observations = diag.with_history(observations[:b], observations[b:])
     return [{"scenario": s, "observation": o, "window": w, "info": base_info(diag, s)}
             for s, o, w in zip(scenarios, observations, windows[:b], strict=True)]
+
+
+def _same_state(a: Any, b: Any) -> bool:
+    """Whether two bit generators' states (dicts of ints, or of arrays for some generators) are equal."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same_state(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b)
+    return a == b
 
 
 def _info(diag: Diagnosis, episode: dict[str, Any], action: int | None = None) -> dict[str, Any]:
@@ -89,7 +115,10 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     ## Starting State
 
     `reset` draws a scenario from the `ScenarioSampler` with `self.np_random` (or one of the
-    stored samples in replay mode) and simulates the window.
+    stored samples in replay mode) and simulates the window. A reset without a seed or options
+    draws the next `LOOKAHEAD` (4) episodes one after another and simulates them as one batch (on
+    every kernel thread); the next such resets take them while `self.np_random` stands where each
+    one's draw began, so the episodes are those of one draw per reset.
 
     ## Episode End
 
@@ -137,12 +166,43 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
         self.action_space = spaces.Discrete(len(self.diagnosis.classes))
         self.render_mode = render_mode
         self._episode: dict[str, Any] | None = None
+        # Episodes simulated ahead, each with the generator's state before and after its draw.
+        self._ahead: collections.deque[tuple[dict, dict, dict[str, Any]]] = collections.deque()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self._episode = _episodes(self.diagnosis, [self.np_random], options)[0]
+        plain = seed is None and options is None and self.diagnosis.replay is None
+        episode = self._take_ahead() if plain else None
+        if episode is None:
+            self._ahead.clear()
+            episode = self._look_ahead() if plain else _episodes(self.diagnosis, [self.np_random], options)[0]
+        self._episode = episode
         self._ended = False
         return fresh(self._episode["observation"]), _info(self.diagnosis, self._episode)
+
+    def _look_ahead(self) -> dict[str, Any]:
+        """Draw ``LOOKAHEAD`` episodes one after another, as that many resets would, and simulate them in one
+        batch; the generator is left where the first one's draw left it, and the others wait in ``_ahead``."""
+        rng, scenarios, history, states = self.np_random, [], [], []
+        for _ in range(LOOKAHEAD):
+            before = rng.bit_generator.state
+            drawn, its_history = _drawn(self.diagnosis, [rng], None)
+            scenarios += drawn
+            history += its_history
+            states.append((before, rng.bit_generator.state))
+        episodes = _simulated(self.diagnosis, scenarios, history)
+        rng.bit_generator.state = states[0][1]
+        self._ahead.extend((before, after, e) for (before, after), e in zip(states[1:], episodes[1:], strict=True))
+        return episodes[0]
+
+    def _take_ahead(self) -> dict[str, Any] | None:
+        """The next episode simulated ahead, if the generator stands where drawing it began (nothing else drew
+        from ``np_random`` or reseeded it since), with the generator moved past its draw; else None."""
+        if not self._ahead or not _same_state(self.np_random.bit_generator.state, self._ahead[0][0]):
+            return None
+        _, after, episode = self._ahead.popleft()
+        self.np_random.bit_generator.state = after
+        return episode
 
     def step(self, action):
         if self._episode is None:
