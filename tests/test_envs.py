@@ -171,8 +171,8 @@ def test_plain_resets_simulate_ahead_and_give_the_episodes_of_one_draw_per_reset
     ahead, ahead_batches = trace(4)
     alone, alone_batches = trace(1)
     assert alone_batches == [1] * 10
-    # the seed; 4 ahead, of which the next reset takes one; options; 4 ahead, one taken; the draw drops the rest:
-    # 4 ahead, one taken; the seed; 4 ahead
+    # the seed; 4 at once (the next reset takes the second); options; 4 at once (the next takes the second); the
+    # draw in between drops the rest: 4 at once (the next takes the second); the seed; 4 at once
     assert ahead_batches == [1, 4, 1, 4, 4, 1, 4]
     for (obs_a, info_a), (obs_b, info_b) in zip(ahead, alone, strict=True):
         np.testing.assert_array_equal(obs_a, obs_b)

@@ -190,8 +190,8 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
             scenarios += drawn
             history += its_history
             states.append((before, rng.bit_generator.state))
+        rng.bit_generator.state = states[0][1]  # before simulating: a reset that fails has drawn one episode
         episodes = _simulated(self.diagnosis, scenarios, history)
-        rng.bit_generator.state = states[0][1]
         self._ahead.extend((before, after, e) for (before, after), e in zip(states[1:], episodes[1:], strict=True))
         return episodes[0]
 
