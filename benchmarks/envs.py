@@ -8,7 +8,9 @@ errors and sensor path drawn per episode) and on the clean task
 dataset of 0.5 s windows with stored signals; observations computed once at
 construction, that time reported separately). The realistic and the clean
 env alternate in blocks and each reports its best block, so that the shared
-machine's drifts hit both alike. Targets on a 2-core machine: 30, 150 and
+machine's drifts hit both alike. The single env's look-ahead (a plain reset
+simulates ``LOOKAHEAD`` episodes as one batch) is measured against one
+episode per reset in the same way. Targets on a 2-core machine: 30, 150 and
 5,000 episodes/s; a realistic episode at most 1.5 x a clean one.
 
 Run:  python benchmarks/envs.py [--episodes N] [--num-envs N] [--json PATH]
@@ -28,6 +30,7 @@ import numpy as np
 
 import gear_env  # noqa: F401 - registers the envs
 from gear_env.data import build_dataset
+from gear_env.envs import diagnosis
 
 REPLAY_RECIPE = """name = "env-replay"
 seed = 3
@@ -74,6 +77,21 @@ def interleaved(measure, envs: dict, episodes: int, repeats: int) -> dict:
     return best
 
 
+def one_per_reset(env, episodes: int, repeats: int) -> tuple[float, float]:
+    """The single env's best rate with ``LOOKAHEAD = 1`` (one episode simulated per reset) and with the
+    default look-ahead, in alternating blocks; the default is restored."""
+    default = diagnosis.LOOKAHEAD
+    best = {1: 0.0, default: 0.0}
+    try:
+        for _ in range(repeats):
+            for lookahead in best:
+                diagnosis.LOOKAHEAD = lookahead
+                best[lookahead] = max(best[lookahead], episodes_per_s(env, episodes // repeats))
+    finally:
+        diagnosis.LOOKAHEAD = default
+    return best[1], best[default]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=320, help="episodes for each simulated env")
@@ -87,6 +105,8 @@ def main() -> None:
         episodes_per_s(env, 8)  # compile (the realistic draws meet several kernel variants)
     for task, rate in interleaved(episodes_per_s, singles, opts.episodes, 4).items():
         res[f"{task}_single_episodes_per_s"] = rate
+    res["lookahead_1_episodes_per_s"], res["lookahead_default_episodes_per_s"] = one_per_reset(
+        singles["realistic"], opts.episodes, 4)
     vectors = {t: gym.make_vec("gear_env:GearDiagnosis-v0", num_envs=opts.num_envs,
                                vectorization_mode="vector_entry_point", observation="swvd", sampler=s)
                for t, s in tasks.items()}
@@ -106,11 +126,14 @@ def main() -> None:
 
     print(f"{os.cpu_count()} CPUs; GearDiagnosis-v0, SWVD observation of a 0.5 s window\n")
     print("| Measurement | Realistic task | Clean task | Clean / realistic | Target |\n|---|---|---|---|---|")
-    for kind, label, target in (("single", "single env", ">= 30"),
+    for kind, label, target in (("single", f"single env ({diagnosis.LOOKAHEAD} episodes per batch)", ">= 30"),
                                 ("vector", f"native vector env ({opts.num_envs} sub-envs)", ">= 150")):
         real, clean = res[f"realistic_{kind}_episodes_per_s"], res[f"clean_{kind}_episodes_per_s"]
         print(f"| {label} | {real:.1f} episodes/s | {clean:.1f} episodes/s | {clean / real:.2f} | {target}; "
               "ratio <= 1.5 |")
+    one, ahead = res["lookahead_1_episodes_per_s"], res["lookahead_default_episodes_per_s"]
+    print(f"| single env, one episode per reset (`LOOKAHEAD = 1`), alternating with the default | {one:.1f} "
+          f"episodes/s (the default {ahead:.1f}: {ahead / one:.2f} x) | | | |")
     print(f"| replay mode (128 stored realistic episodes; {res['replay_setup_s']:.1f} s to compute their "
           f"observations) | {res['replay_episodes_per_s']:.0f} episodes/s | | | >= 5,000 |")
     if opts.json:
