@@ -32,6 +32,9 @@ class Serializable:
         return from_dict(cls, data)
 
 
+_PLAIN = frozenset({float, int, str, bool, type(None)})
+
+
 def to_dict(obj: Any) -> dict[str, Any]:
     """A JSON-ready dict of a dataclass instance (nested dataclasses included)."""
     out: dict[str, Any] = {}
@@ -44,6 +47,8 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 
 def _encode(value: Any) -> Any:
+    if type(value) in _PLAIN:  # nearly every value: checked first, an episode's info encodes about 300
+        return value
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return to_dict(value)
     if isinstance(value, tuple | list):
