@@ -147,7 +147,7 @@ def test_native_vector_env_equals_sync_vector_env():
 def test_plain_resets_simulate_ahead_and_give_the_episodes_of_one_draw_per_reset(monkeypatch):
     """A reset without seed or options simulates LOOKAHEAD episodes in one batch; the episodes are those of
     one at a time, also when something draws from ``np_random`` between resets, a reset takes options, or a
-    seed restarts the generator (the look-ahead is dropped each time)."""
+    seed restarts the generator (the look-ahead is dropped each time), on an MT19937 generator as on PCG64."""
     from gear_env.envs import diagnosis
 
     batches = []
@@ -161,6 +161,8 @@ def test_plain_resets_simulate_ahead_and_give_the_episodes_of_one_draw_per_reset
         out = [env.reset(seed=3)]
         for k in range(9):
             env.step(0)
+            if k == 0:  # a generator whose state holds an array (PCG64's is ints)
+                env.unwrapped.np_random = np.random.Generator(np.random.MT19937(7))
             if k == 5:
                 env.unwrapped.np_random.random()  # a draw the episodes ahead did not expect
             out.append(env.reset(options={"sampler": {"fault_probability": 1.0}}) if k == 2 else

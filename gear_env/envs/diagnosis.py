@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
+from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
@@ -60,15 +61,6 @@ def _simulated(diag: Diagnosis, scenarios: list, history: list) -> list[dict[str
         observations = diag.with_history(observations[:b], observations[b:])
     return [{"scenario": s, "observation": o, "window": w, "info": base_info(diag, s)}
             for s, o, w in zip(scenarios, observations, windows[:b], strict=True)]
-
-
-def _same_state(a: Any, b: Any) -> bool:
-    """Whether two bit generators' states (dicts of ints, or of arrays for some generators) are equal."""
-    if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_same_state(a[k], b[k]) for k in a)
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.array_equal(a, b)
-    return a == b
 
 
 def _info(diag: Diagnosis, episode: dict[str, Any], action: int | None = None) -> dict[str, Any]:
@@ -198,7 +190,8 @@ class GearDiagnosisEnv(OwnEpisodeLimit, gym.Env):
     def _take_ahead(self) -> dict[str, Any] | None:
         """The next episode simulated ahead, if the generator stands where drawing it began (nothing else drew
         from ``np_random`` or reseeded it since), with the generator moved past its draw; else None."""
-        if not self._ahead or not _same_state(self.np_random.bit_generator.state, self._ahead[0][0]):
+        # The states are dicts of ints (PCG64) or of arrays (MT19937): compared exactly, arrays included.
+        if not self._ahead or not data_equivalence(self.np_random.bit_generator.state, self._ahead[0][0], exact=True):
             return None
         _, after, episode = self._ahead.popleft()
         self.np_random.bit_generator.state = after
