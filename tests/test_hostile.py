@@ -383,6 +383,28 @@ def _running(pid: int) -> bool:
     return state != "Z"  # a zombie (its parent gone, not yet reaped) runs nothing
 
 
+def test_a_result_torn_by_a_stopped_worker_does_not_hang_the_pool():
+    """A worker terminated while it sends its chunk leaves part of a message in the pool's results pipe: the
+    manager thread waited for the rest forever, and the interpreter's exit for it (a stopped build hung now and
+    then). Here the torn message is written by hand; the build's ``_stop`` must end the thread."""
+    import concurrent.futures as cf
+    import multiprocessing
+    import struct
+
+    from gear_env.data.build import _stop
+
+    pool = cf.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+    assert pool.submit(abs, -1).result() == 1  # the worker and the manager thread are up
+    manager, writer = pool._executor_manager_thread, pool._result_queue._writer
+    os.write(writer.fileno(), struct.pack("!i", 1000) + b"torn")  # a header for 1,000 bytes, 4 of them sent
+    time.sleep(0.5)  # the manager thread is reading the rest now
+    _stop(pool)
+    manager.join(timeout=10)
+    if manager.is_alive():  # do not leave this test's process hanging at exit
+        writer.close()
+    assert not manager.is_alive()
+
+
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 128 + signal.SIGTERM), (signal.SIGINT, 130)])
 def test_a_signal_stops_the_build_and_all_its_workers(signum, code, tmp_path):
     """SIGTERM or SIGINT to a build with worker processes: it exits within seconds, its workers with it, its

@@ -313,13 +313,21 @@ def _fill(pool: cf.Executor, recipe, out: Path, overwrite: bool, progress) -> St
 
 def _stop(pool: cf.Executor) -> None:
     """Cancel what has not started and terminate the worker processes (the executors have no public way to
-    stop a running task: ``ProcessPoolExecutor._processes`` is where its processes are)."""
+    stop a running task: ``ProcessPoolExecutor._processes`` is where its processes are).
+
+    A worker terminated while it sends its chunk leaves part of a message in the results' pipe; the pool's
+    manager thread then waits for the rest, forever, since this process holds the pipe's writing end too, and
+    the interpreter's exit waits for that thread (a build stopped by a signal hung so, now and then). Once the
+    workers are gone that end is closed: the read ends, and the thread finds the pool broken and exits."""
     processes = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+    results = getattr(pool, "_result_queue", None)  # shutdown(wait=False) forgets it, without closing it
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
     for process in processes:
         process.join(timeout=10)
+    if results is not None and not any(process.is_alive() for process in processes):
+        results._writer.close()
 
 
 @contextlib.contextmanager
